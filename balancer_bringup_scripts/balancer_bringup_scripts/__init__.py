@@ -1,0 +1,1 @@
+"""Scenarios, the offline simulator, metrics, plots, bags and the command-line tools."""

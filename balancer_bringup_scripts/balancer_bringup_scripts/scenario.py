@@ -1,0 +1,281 @@
+"""Scenario files: a run described as data (YAML). The format is documented in docs/scenarios.md.
+
+A scenario names the robot (Table 1 by default), the controller with its own model and gains,
+the initial state, the command profile q2d(t), the duration and control period, and what the
+metrics should look at. The paper's experiments ship as files in ``scenarios/``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from balancer_bringup_scripts.fields import ScenarioError, Section
+from balancer_bringup_scripts.profile import KINDS, CommandProfile, Segment
+from balancer_control.registry import controller_class
+from balancer_plant.errors import BalancerError
+from balancer_plant.model import (
+    PARAMETER_SETS,
+    TABLE1_SIMULATOR,
+    JointState,
+    RobotModel,
+    RobotParameters,
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one run needs, validated."""
+
+    name: str
+    description: str
+    duration: float
+    """Simulated time (s)."""
+    control_period: float
+    """Controller sample period Ts (s)."""
+    robot: RobotParameters
+    """The true robot (the simulator's 'exact' model)."""
+    controller: str
+    """Registry name of the controller."""
+    controller_model: RobotParameters
+    """The controller's own model ('estimated' model when it differs from ``robot``)."""
+    controller_params: dict[str, float]
+    initial_state: JointState
+    command: CommandProfile
+    step_segment: int | None
+    """Index of the command segment that the step metrics describe (a step), or None."""
+    tracking_window: tuple[float, float] | None
+    substeps: int = 1
+    """Integrator steps per control period."""
+    sweep: tuple[str, tuple[float, ...]] | None = None
+    """A controller parameter and the values to run the scenario with, one run each (Fig. 6)."""
+    source: str = ''
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def with_overrides(self, *, controller: str | None = None, pole: float | None = None,
+                       duration: float | None = None) -> Scenario:
+        """A copy with command-line overrides applied and checked."""
+        changed = self
+        if controller is not None and controller != self.controller:
+            cls = controller_class(controller)
+            kept = {k: v for k, v in self.controller_params.items()
+                    if k in {spec.name for spec in cls.parameters}}
+            changed = replace(changed, controller=controller,
+                              controller_params=cls.resolve_parameters(kept))
+        if pole is not None:
+            params = dict(changed.controller_params, pole=pole)
+            cls = controller_class(changed.controller)
+            changed = replace(changed, controller_params=cls.resolve_parameters(params))
+        if duration is not None:
+            if not math.isfinite(duration) or duration <= 0:
+                raise ScenarioError(f'--duration must be a positive number of seconds, '
+                                    f'got {duration}')
+            changed = replace(changed, duration=duration)
+        return changed
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """Name -> file of the scenarios that ship with the package."""
+    folder = resources.files('balancer_bringup_scripts') / 'scenarios'
+    return {Path(str(item)).stem: Path(str(item)) for item in folder.iterdir()
+            if str(item).endswith('.yaml')}
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """Load a shipped scenario by name, or a scenario file by path."""
+    shipped = shipped_scenarios()
+    path = Path(name_or_path)
+    if name_or_path in shipped:
+        path = shipped[name_or_path]
+    elif not path.is_file():
+        raise ScenarioError(f'no scenario {name_or_path!r}: not a shipped name '
+                            f'({", ".join(sorted(shipped))}) and no such file')
+    try:
+        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except yaml.YAMLError as error:
+        raise ScenarioError(f'{path}: not valid YAML: {error}') from None
+    except OSError as error:
+        raise ScenarioError(f'{path}: cannot read: {error.strerror}') from None
+    try:
+        return parse_scenario(data, default_name=path.stem, source=str(path))
+    except ScenarioError as error:
+        raise ScenarioError(f'{path}: {error}') from None
+
+
+def robot_parameters(value: Any, where: str, *, same_as: RobotParameters | None = None
+                     ) -> RobotParameters:
+    """A parameter set: a name from PARAMETER_SETS, 'same', or a mapping over Table 1's middle column."""
+    if value == 'same' and same_as is not None:
+        return same_as
+    if isinstance(value, str):
+        if value in PARAMETER_SETS:
+            return PARAMETER_SETS[value]
+        names = ', '.join(sorted(PARAMETER_SETS) + (['same'] if same_as else []))
+        raise ScenarioError(f'{where}: unknown parameter set {value!r}; known: {names}')
+    if isinstance(value, dict):
+        base_name = value.get('base', 'table1_simulator')
+        base = robot_parameters(base_name, f'{where}.base', same_as=same_as)
+        values = {k: v for k, v in value.items() if k != 'base'}
+        try:
+            return RobotParameters.from_mapping(values, base=base, where=where)
+        except BalancerError as error:
+            raise ScenarioError(str(error)) from None
+    raise ScenarioError(f'{where}: expected a parameter set name or a mapping, got {value!r}')
+
+
+def parse_segment(section: Section) -> Segment:
+    """One command segment; exactly one of step, ramp, sine, points says its kind."""
+    kinds = [kind for kind in KINDS if section.has(kind)]
+    if len(kinds) != 1:
+        raise ScenarioError(f'{section.where}: needs exactly one of {", ".join(KINDS)}, '
+                            f'got {", ".join(kinds) or "none"}')
+    kind = kinds[0]
+    at = section.number('at', minimum=0.0, unit='s')
+    if kind == 'step':
+        segment = Segment('step', at, value=section.angle('step'))
+    elif kind == 'ramp':
+        segment = Segment('ramp', at, value=section.angle('ramp'),
+                          duration=section.number('duration', minimum=0.0, unit='s',
+                                                  exclusive_minimum=True))
+    elif kind == 'sine':
+        segment = Segment('sine', at, amplitude=section.angle('sine'),
+                          frequency=section.number('frequency', minimum=0.0, unit='Hz',
+                                                   exclusive_minimum=True),
+                          duration=section.number('duration', minimum=0.0, unit='s',
+                                                  exclusive_minimum=True))
+    else:
+        raw = section.raw('points', required=True)
+        if not isinstance(raw, list) or not raw:
+            raise ScenarioError(f'{section.path("points")}: expected a list of [t, angle] pairs')
+        points = []
+        previous = 0.0
+        for i, pair in enumerate(raw):
+            where = f'{section.path("points")}[{i}]'
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise ScenarioError(f'{where}: expected [t, angle], got {pair!r}')
+            t = Section({'t': pair[0]}, where).number('t', minimum=previous,
+                                                      exclusive_minimum=True, unit='s')
+            points.append((t, Section({'v': pair[1]}, where).angle('v')))
+            previous = t
+        segment = Segment('points', at, duration=points[-1][0], points=tuple(points))
+    section.finish()
+    return segment
+
+
+def parse_command(data: Any, initial: float) -> CommandProfile:
+    """The command profile: a list of segments in time order, not overlapping."""
+    if data is None:
+        data = []
+    if not isinstance(data, list):
+        raise ScenarioError(f'command: expected a list of segments, got {data!r}')
+    segments: list[Segment] = []
+    for i, item in enumerate(data):
+        segment = parse_segment(Section(item, f'command[{i}]'))
+        if segments and segment.at < segments[-1].end:
+            raise ScenarioError(f'command[{i}].at: {segment.at:g} s starts before the previous '
+                                f'segment ends ({segments[-1].end:g} s)')
+        segments.append(segment)
+    return CommandProfile(initial, segments)
+
+
+def parse_scenario(data: Any, *, default_name: str = 'scenario', source: str = '') -> Scenario:
+    """Validate a parsed scenario mapping; every error names its field."""
+    top = Section(data, '')
+    name = top.text('name', default_name)
+    description = top.text('description', '')
+    duration = top.number('duration', minimum=0.0, exclusive_minimum=True, unit='s')
+    period = top.number('control_period', 0.001, minimum=0.0, exclusive_minimum=True,
+                        maximum=0.1, unit='s')
+    substeps_value = top.number('substeps', 1, minimum=1, maximum=1000)
+    if substeps_value != int(substeps_value):
+        raise ScenarioError(f'substeps: must be a whole number, got {substeps_value:g}')
+    robot = robot_parameters(top.raw('robot', 'table1_simulator'), 'robot')
+
+    ctrl = top.section('controller')
+    controller = ctrl.text('name', 'angular_momentum')
+    try:
+        cls = controller_class(controller)
+        params = cls.resolve_parameters(Section(ctrl.raw('params', {}), ctrl.path('params')).data)
+    except ScenarioError:
+        raise
+    except BalancerError as error:
+        raise ScenarioError(f'{ctrl.path("name")}: {error}') from None
+    controller_model = robot_parameters(ctrl.raw('model', 'same'), ctrl.path('model'),
+                                        same_as=robot)
+    ctrl.finish()
+
+    init = top.section('initial_state')
+    q2 = init.angle('q2', 0.0)
+    q1_raw = init.raw('q1', 'balanced')
+    if q1_raw == 'balanced':
+        try:
+            q1 = RobotModel(robot).balanced_q1(q2)
+        except BalancerError as error:
+            raise ScenarioError(f'initial_state.q1: {error}') from None
+    else:
+        q1 = Section({'q1': q1_raw}, 'initial_state').angle('q1')
+    state = JointState(q1, q2, init.number('q1_dot', 0.0, unit='rad/s'),
+                       init.number('q2_dot', 0.0, unit='rad/s'))
+    init.finish()
+
+    command = parse_command(top.raw('command', []), q2)
+    for i, segment in enumerate(command.segments):
+        if segment.at >= duration:
+            raise ScenarioError(f'command[{i}].at: {segment.at:g} s is not before the end of '
+                                f'the run (duration {duration:g} s)')
+
+    metrics = top.section('metrics')
+    steps = [i for i, s in enumerate(command.segments) if s.kind == 'step']
+    step_index: int | None = steps[0] if steps else None
+    if metrics.has('step'):
+        raw_index = metrics.number('step', minimum=0, maximum=max(len(command.segments) - 1, 0))
+        if raw_index != int(raw_index) or command.segments[int(raw_index)].kind != 'step':
+            raise ScenarioError(f'metrics.step: {raw_index:g} is not the index of a step '
+                                f'segment (steps are at {steps})')
+        step_index = int(raw_index)
+    window = metrics.raw('tracking_window')
+    tracking: tuple[float, float] | None = None
+    if window is not None:
+        if not isinstance(window, list) or len(window) != 2:
+            raise ScenarioError(f'metrics.tracking_window: expected [start, end] in s, got '
+                                f'{window!r}')
+        start = Section({'start': window[0]}, 'metrics.tracking_window').number('start',
+                                                                                 minimum=0.0)
+        end = Section({'end': window[1]}, 'metrics.tracking_window').number(
+            'end', minimum=start, exclusive_minimum=True)
+        tracking = (start, end)
+    metrics.finish()
+    sweep = parse_sweep(top.section('sweep'), controller, params) if top.has('sweep') else None
+    extra = {'imperfections': top.raw('imperfections', {})}
+    top.finish()
+    return Scenario(name=name, description=description, duration=duration,
+                    control_period=period, robot=robot, controller=controller,
+                    controller_model=controller_model, controller_params=params,
+                    initial_state=state, command=command, step_segment=step_index,
+                    tracking_window=tracking, substeps=int(substeps_value), sweep=sweep,
+                    source=source, extra=extra)
+
+
+def parse_sweep(section: Section, controller: str, params: dict[str, float]
+                ) -> tuple[str, tuple[float, ...]]:
+    """The ``sweep`` field: a parameter of the controller and a non-empty list of values."""
+    cls = controller_class(controller)
+    names = tuple(spec.name for spec in cls.parameters)
+    parameter = section.text('parameter', choices=names)
+    raw = section.raw('values', required=True)
+    if not isinstance(raw, list) or not raw:
+        raise ScenarioError(f'{section.path("values")}: expected a non-empty list of numbers')
+    values = []
+    for i, value in enumerate(raw):
+        try:
+            cls.resolve_parameters(dict(params, **{parameter: value}))
+        except BalancerError as error:
+            raise ScenarioError(f'{section.path("values")}[{i}]: {error}') from None
+        values.append(float(value))
+    section.finish()
+    return parameter, tuple(values)

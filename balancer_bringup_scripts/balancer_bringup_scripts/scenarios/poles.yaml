@@ -1,0 +1,19 @@
+# Fig. 6 (Sect. 7.1): effect of the pole location on the straightening motion.
+# The straightening of Fig. 3, run once per pole in `sweep`; the paper does not list its poles.
+name: poles
+description: "Fig. 6: straightening with the poles at -4, -7, -10 and -13"
+duration: 5.0
+control_period: 0.001
+robot: table1_simulator
+controller:
+  name: angular_momentum
+  model: same
+  params: {pole: 7.0}
+initial_state:
+  q2: -90 deg
+  q1: balanced
+command:
+  - {at: 0.0, step: 0 deg}
+sweep:
+  parameter: pole
+  values: [4.0, 7.0, 10.0, 13.0]

@@ -1,0 +1,99 @@
+"""The offline simulator: the plant with the controller in the loop, no ROS.
+
+Each control period Ts, at t_k = k Ts: the controller samples the state, the command profile gives
+the reference (a new one retargets the controller, recomputing its gains), the controller computes
+the hip torque, and the plant integrates over [t_k, t_k + Ts) with that torque held (zero-order
+hold). These are the same library calls, in the same order, that the ROS nodes make in lockstep.
+
+Perfect modelling (Sect. 7.1) runs the controller at the scenario's control rate (1 kHz by
+default) with no delay, where the paper's Simulink model ran it continuously: at poles of -7 the
+difference is far below the metrics' resolution (see docs/reproduction.md).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from balancer_bringup_scripts.scenario import Scenario
+from balancer_bringup_scripts.trace import StepWindow, Trace
+from balancer_control.controllers.base import Reference
+from balancer_control.registry import make_controller
+from balancer_plant.errors import TargetError
+from balancer_plant.model import JointState, RobotModel
+from balancer_plant.plant import TorquePlant
+
+ProgressCallback = Callable[[float], None]
+
+
+def fall_reason(model: RobotModel, state: JointState) -> str:
+    """Why the robot counts as fallen in this state, or '' if it has not.
+
+    Fallen means: a joint or the tip of link 2 at or below the ground (y <= 0), or a state that is
+    no longer finite. This is what ends a run early; see docs/scenarios.md.
+    """
+    if not all(math.isfinite(v) for v in state):
+        return 'the state is no longer finite'
+    _, hip, tip = model.joint_positions(state.q1, state.q2)
+    if hip[1] <= 0.0:
+        return f'the hip touched the ground (q1 = {math.degrees(state.q1):.1f} deg)'
+    if tip[1] <= 0.0:
+        return 'the tip of link 2 touched the ground'
+    return ''
+
+
+def step_window(scenario: Scenario) -> StepWindow | None:
+    """The setpoint step the step metrics describe: its start, the next change, from, to."""
+    index = scenario.step_segment
+    if index is None:
+        return None
+    command = scenario.command
+    segment = command.segments[index]
+    end = command.segments[index + 1].at if index + 1 < len(command.segments) else scenario.duration
+    return StepWindow(start=segment.at, end=end, initial=command.start_value(index),
+                      target=segment.value)
+
+
+def simulate(scenario: Scenario, *, progress: ProgressCallback | None = None) -> Trace:
+    """Run a scenario offline; return its trace (cut short if the robot falls)."""
+    plant_model = RobotModel(scenario.robot)
+    controller = make_controller(scenario.controller, RobotModel(scenario.controller_model),
+                                 scenario.controller_params)
+    plant = TorquePlant(plant_model, scenario.initial_state, scenario.substeps)
+    period = scenario.control_period
+    samples = int(round(scenario.duration / period)) + 1
+    trace = Trace.allocate(samples, scenario=scenario.name, controller=scenario.controller,
+                           step=step_window(scenario), tracking_window=scenario.tracking_window,
+                           link_lengths=(scenario.robot.l1, scenario.robot.l2))
+    columns = (trace.t, trace.q1, trace.q2, trace.q1_dot, trace.q2_dot, trace.q1_measured,
+               trace.q2_measured, trace.q1_dot_estimated, trace.q2_dot_estimated, trace.q2_ref,
+               trace.q2_ref_dot, trace.q1_ref, trace.torque, trace.hip_torque)
+    reference: Reference | None = None
+    q1_ref = 0.0
+    report_every = max(samples // 100, 1)
+    for k in range(samples):
+        t = k * period
+        state = plant.state
+        reason = fall_reason(plant_model, state)
+        if reason:
+            trace.fall_time, trace.fall_reason = t, reason
+            return trace.head(k)
+        sample = scenario.command(t)
+        if sample != reference:
+            try:
+                controller.set_reference(sample)
+            except TargetError as error:
+                raise TargetError(f't = {t:.3f} s: {error}') from None
+            reference = sample
+            q1_ref = plant_model.balanced_q1(sample.q2)
+        torque = controller.torque(state)
+        row = (t, *state, state.q1, state.q2, state.q1_dot, state.q2_dot, sample.q2,
+               sample.q2_dot, q1_ref, torque, torque)
+        for column, value in zip(columns, row):
+            column[k] = value
+        plant.advance(torque, period)
+        if progress is not None and k % report_every == 0:
+            progress(k / samples)
+    if progress is not None:
+        progress(1.0)
+    return trace

@@ -1,0 +1,24 @@
+"""ament_python package balancer_bringup_scripts; also installs with pip."""
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'balancer_bringup_scripts'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={PACKAGE: ['scenarios/*.yaml']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+    ],
+    install_requires=['numpy', 'PyYAML', 'matplotlib', 'balancer_plant', 'balancer_control'],
+    zip_safe=False,
+    description='2D balancer bringup, scenarios, offline simulator, metrics, plots, bag tools',
+    license='Apache-2.0',
+    python_requires='>=3.10',
+    entry_points={'console_scripts': [
+        'balancer-sim = balancer_bringup_scripts.cli_sim:main',
+    ]},
+)

@@ -1,0 +1,1 @@
+"""Balance controllers of the 2D balancer and their gain design (no ROS)."""

@@ -1,0 +1,1 @@
+"""Balance controllers; each module holds one family, all share :mod:`.base`'s interface."""

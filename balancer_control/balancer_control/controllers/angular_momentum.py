@@ -1,0 +1,103 @@
+"""The angular-momentum balance controllers: eq (12) of the 2015 paper and its 2012 predecessor, eq (11).
+
+Both compute L (eq 4), L' = -c g X (eq 5) and L'' = -c g X' (eq 6) from the state with the
+controller's own model, and differ in the term that pulls the hip to its target:
+
+* 2015, eq (12): a virtual spring ks (q2d - q2) plus the gravity compensator tau_g of the
+  current configuration. Gains by pole placement, eqs (21)-(23): all four poles at -pole.
+* 2012, eq (11): the feed-forward tau_g^d of the target configuration. Its mechanism fixes the
+  product of the poles; see :func:`balancer_control.gains.gains_2012`.
+
+Trajectory following (Sect. 6): L is replaced by L - L_d, L_d from eq (24), and the gains are
+scheduled on q2d(t) (recomputed whenever q2d changes).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from balancer_control.controllers.base import Controller, ParameterSpec, Reference
+from balancer_control.gains import balance_coefficients, gains_2012, pole_placement_gains
+from balancer_plant.model import JointState, RobotModel
+
+POLE = ParameterSpec(
+    name='pole', default=7.0, unit='1/s', minimum=0.0, maximum=1000.0, exclusive_minimum=True,
+    description='closed-loop poles are placed at -pole (eqs 21-23); larger is faster, with more '
+                'overshoot and wrong-way motion (Fig. 6)')
+
+
+class AngularMomentumController(Controller):
+    """Eq (12): tau = kdd L'' + kd L' + kp (L - L_d) + ks (q2d - q2) + tau_g."""
+
+    name = 'angular_momentum'
+    summary = 'Azad & Featherstone 2015, eq (12): angular momentum + virtual spring, poles at -pole'
+    parameters = (POLE,)
+
+    def __init__(self, model: RobotModel, params: Mapping[str, Any] | None = None) -> None:
+        super().__init__(model, params)
+        self._gains_q2d: float | None = None
+        self.kp = self.kd = self.kdd = self.ks = 0.0
+        self.q1d = self.q2d = 0.0
+        self.l_ref = 0.0
+        self.hip_feedforward = 0.0
+        self._last: dict[str, float] = {}
+
+    def _retarget(self, reference: Reference) -> None:
+        if reference.q2 != self._gains_q2d:
+            self._schedule_gains(reference.q2)
+            self._gains_q2d = reference.q2
+        self.l_ref = self.model.balanced_angular_momentum(reference.q2, reference.q2_dot)
+
+    def _schedule_gains(self, q2d: float) -> None:
+        """Recompute the gains for the balanced configuration of q2d (eqs 14, 21-23)."""
+        coeffs = balance_coefficients(self.model, q2d)
+        gains = pole_placement_gains(coeffs, self.params['pole'])
+        self.kp, self.kd, self.kdd, self.ks = gains.kp, gains.kd, gains.kdd, gains.ks
+        self.q1d, self.q2d = coeffs.q1d, q2d
+
+    def _hip_term(self, state: JointState) -> float:
+        """Virtual spring plus gravity compensator of eq (12)."""
+        return self.ks * (self.q2d - state.q2) + self.model.gravity_torque_hip(state.q1, state.q2)
+
+    def torque(self, state: JointState) -> float:
+        """Eq (12), with L - L_d for trajectories (Sect. 6)."""
+        self.require_reference()
+        model = self.model
+        cg = model.k.c * model.k.g
+        big_l = model.angular_momentum(state)
+        x = model.com_x(state.q1, state.q2)
+        x_dot = model.com_x_rate(state)
+        tau = (self.kdd * (-cg * x_dot) + self.kd * (-cg * x) + self.kp * (big_l - self.l_ref)
+               + self._hip_term(state))
+        self._last = {'L': big_l, 'L_ref': self.l_ref, 'X': x, 'X_dot': x_dot, 'torque': tau}
+        return tau
+
+    def report(self) -> dict[str, float]:
+        """L, L_d, X, X', the target, the torque and the gains of the last step."""
+        return {**self._last, 'q1d': self.q1d, 'q2d': self.q2d, 'kp': self.kp, 'kd': self.kd,
+                'kdd': self.kdd, 'ks': self.ks}
+
+
+class AngularMomentum2012Controller(AngularMomentumController):
+    """Eq (11): tau = kdd L'' + kd L' + kp (L - L_d) + tau_g^d (Azad & Featherstone 2012)."""
+
+    name = 'angular_momentum_2012'
+    summary = ('Azad & Featherstone 2012, eq (11): angular momentum + feed-forward tau_g^d; '
+               'three poles at -pole, the fourth fixed by the mechanism')
+    parameters = (ParameterSpec(
+        name='pole', default=7.0, unit='1/s', minimum=0.0, maximum=1000.0,
+        exclusive_minimum=True,
+        description='three closed-loop poles at -pole; the fourth is fixed by the mechanism '
+                    'at -p0^4/pole^3 (see gains_2012)'),)
+
+    def _schedule_gains(self, q2d: float) -> None:
+        coeffs = balance_coefficients(self.model, q2d)
+        gains = gains_2012(coeffs, self.model.k.c4, self.model.k.c5, self.params['pole'])
+        self.kp, self.kd, self.kdd, self.ks = gains.kp, gains.kd, gains.kdd, 0.0
+        self.q1d, self.q2d = coeffs.q1d, q2d
+        self.hip_feedforward = self.model.gravity_torque_hip(coeffs.q1d, q2d)
+
+    def _hip_term(self, state: JointState) -> float:
+        """The feed-forward gravity torque of the target configuration, tau_g^d of eq (9)."""
+        return self.hip_feedforward

@@ -1,0 +1,123 @@
+"""The interface every balance controller implements, and its parameter descriptions.
+
+A controller is built from the controller's robot model and a mapping of parameters, is told its
+target with :meth:`Controller.set_reference` (a setpoint or one sample of a trajectory), and turns
+a state estimate into a hip torque with :meth:`Controller.torque`. :meth:`Controller.report` gives
+its internal quantities for logging. Everything is plain Python: the offline simulator and the ROS
+controller node call the same methods.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from balancer_plant.errors import ParameterError, TargetError
+from balancer_plant.model import JointState, RobotModel
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """A tunable of a controller: name, default, unit, meaning and range (also a ROS parameter)."""
+
+    name: str
+    default: float
+    unit: str
+    description: str
+    minimum: float = -math.inf
+    maximum: float = math.inf
+    exclusive_minimum: bool = False
+
+    def check(self, value: Any, *, owner: str) -> float:
+        """Return ``value`` as a float if it is within range, else raise ParameterError."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f'{owner}: parameter {self.name} must be a number, '
+                                 f'got {value!r}')
+        value = float(value)
+        if not math.isfinite(value):
+            raise ParameterError(f'{owner}: parameter {self.name} must be finite, got {value}')
+        low_ok = value > self.minimum if self.exclusive_minimum else value >= self.minimum
+        if not low_ok or value > self.maximum:
+            low = '(' if self.exclusive_minimum else '['
+            raise ParameterError(f'{owner}: parameter {self.name} = {value:g} {self.unit} is '
+                                 f'outside {low}{self.minimum:g}, {self.maximum:g}]: '
+                                 f'{self.description}')
+        return value
+
+
+@dataclass(frozen=True)
+class Reference:
+    """One sample of the hip command: q2d (rad) and its time derivatives (zero for a setpoint)."""
+
+    q2: float
+    q2_dot: float = 0.0
+    q2_ddot: float = 0.0
+    q2_dddot: float = 0.0
+
+    def check(self) -> Reference:
+        """Return self if every field is finite, else raise TargetError."""
+        for name in ('q2', 'q2_dot', 'q2_ddot', 'q2_dddot'):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                raise TargetError(f'reference {name} must be finite, got {value}')
+        return self
+
+    @property
+    def is_setpoint(self) -> bool:
+        """True when the command is a fixed configuration (no motion along a trajectory)."""
+        return self.q2_dot == 0.0 and self.q2_ddot == 0.0 and self.q2_dddot == 0.0
+
+
+class Controller(ABC):
+    """A balance controller: hip torque from a state estimate and a reference."""
+
+    name: ClassVar[str]
+    """Registry name, e.g. ``angular_momentum``."""
+    summary: ClassVar[str]
+    """One line for ``--help`` and the README."""
+    parameters: ClassVar[tuple[ParameterSpec, ...]] = ()
+    """The tunables this controller accepts."""
+
+    def __init__(self, model: RobotModel, params: Mapping[str, Any] | None = None) -> None:
+        self.model = model
+        self.params = self.resolve_parameters(params or {})
+        self.reference: Reference | None = None
+
+    @classmethod
+    def resolve_parameters(cls, params: Mapping[str, Any]) -> dict[str, float]:
+        """Defaults overlaid with ``params``, each checked; unknown names raise ParameterError."""
+        known = {spec.name: spec for spec in cls.parameters}
+        unknown = sorted(set(params) - set(known))
+        if unknown:
+            names = ', '.join(known) or 'none'
+            raise ParameterError(f'{cls.name}: unknown parameter(s) {", ".join(unknown)}; '
+                                 f'it takes: {names}')
+        return {name: spec.check(params.get(name, spec.default), owner=cls.name)
+                for name, spec in known.items()}
+
+    def set_reference(self, reference: Reference) -> None:
+        """Retarget to a setpoint or trajectory sample; on TargetError the old target is kept."""
+        reference.check()
+        self._retarget(reference)
+        self.reference = reference
+
+    def require_reference(self) -> Reference:
+        """The current reference, or a clear error if none was given yet."""
+        if self.reference is None:
+            raise TargetError(f'{self.name}: no reference set; call set_reference first')
+        return self.reference
+
+    @abstractmethod
+    def _retarget(self, reference: Reference) -> None:
+        """Prepare for a new reference (e.g. recompute gains); raise TargetError to refuse it."""
+
+    @abstractmethod
+    def torque(self, state: JointState) -> float:
+        """Hip torque (N m) for a state estimate, towards the current reference."""
+
+    @abstractmethod
+    def report(self) -> dict[str, float]:
+        """Internal quantities of the last :meth:`torque` call, for logging (SI units)."""

@@ -1,0 +1,15 @@
+"""The project's exception classes: each says what was wrong with which input."""
+
+from __future__ import annotations
+
+
+class BalancerError(Exception):
+    """Base class of every error the project raises on bad input; CLIs print it without a traceback."""
+
+
+class ParameterError(BalancerError, ValueError):
+    """A parameter value is missing, of the wrong type, non-finite or out of range."""
+
+
+class TargetError(BalancerError, ValueError):
+    """A commanded configuration cannot be balanced by the chosen controller."""
