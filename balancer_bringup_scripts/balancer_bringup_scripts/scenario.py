@@ -21,7 +21,6 @@ from balancer_control.registry import controller_class
 from balancer_plant.errors import BalancerError
 from balancer_plant.model import (
     PARAMETER_SETS,
-    TABLE1_SIMULATOR,
     JointState,
     RobotModel,
     RobotParameters,

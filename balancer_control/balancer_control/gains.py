@@ -34,7 +34,7 @@ class BalanceCoefficients:
     q2d: float
     a: float
     """Determinant of the mass matrix at q2d (a of eq 14), kg^2 m^4."""
-    K: float  # noqa: N815 - the paper's symbol
+    K: float
     """Controllability coefficient K of eq (14); zero means uncontrollable."""
     beta: float
     gamma1: float

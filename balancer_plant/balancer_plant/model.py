@@ -48,7 +48,7 @@ class RobotParameters:
     """Length of link 1, foot to hip (m)."""
     lc1: float
     """Distance from the foot to the CoM of link 1 (m)."""
-    I1: float  # noqa: N815 - the paper's symbol
+    I1: float
     """Moment of inertia of link 1 about its CoM (kg m^2)."""
     m2: float
     """Mass of link 2 (kg)."""
@@ -56,7 +56,7 @@ class RobotParameters:
     """Length of link 2, hip to tip (m). Used only for drawing and ground contact."""
     lc2: float
     """Distance from the hip to the CoM of link 2 (m)."""
-    I2: float  # noqa: N815 - the paper's symbol
+    I2: float
     """Moment of inertia of link 2 about its CoM (kg m^2)."""
     g: float = STANDARD_GRAVITY
     """Acceleration of gravity (m/s^2)."""
