@@ -1,0 +1,252 @@
+"""``balancer-sim``: run the paper's scenarios (or your own) offline, print metrics, write plots.
+
+Thin over the library: the scenario loader, :func:`simulate`, the metrics and the plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+from balancer_bringup_scripts.fields import ScenarioError, angle_value
+from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
+from balancer_bringup_scripts.plots import plot_overlay, plot_run
+from balancer_bringup_scripts.scenario import (
+    Scenario,
+    load_scenario,
+    robot_parameters,
+    shipped_scenarios,
+)
+from balancer_bringup_scripts.sim import simulate
+from balancer_bringup_scripts.trace import Trace
+from balancer_control.analysis import closed_loop_poles
+from balancer_control.controllers.base import Reference
+from balancer_control.gains import balance_coefficients
+from balancer_control.registry import CONTROLLERS, make_controller
+from balancer_plant.errors import BalancerError
+from balancer_plant.model import JointState, RobotModel
+
+EPILOG = """\
+examples:
+  balancer-sim list
+  balancer-sim run straighten                  # Fig. 3: metrics table + out/straighten/straighten.png
+  balancer-sim run crouch --controller angular_momentum_2012 --json crouch.json
+  balancer-sim run poles                       # Fig. 6: one run per pole, overlay plot
+  balancer-sim run my_robot.yaml --pole 5 --duration 10
+  balancer-sim compare straighten --controllers angular_momentum,angular_momentum_2012
+  balancer-sim gains --q2d -90deg --pole 7
+
+Angles on the command line are in rad, or in degrees with a 'deg' suffix (-90deg).
+The scenario file format is described in docs/scenarios.md.
+"""
+
+
+class Progress:
+    """Prints a progress line on stderr for runs long enough to make a person wait."""
+
+    def __init__(self, label: str, enabled: bool) -> None:
+        self.label = label
+        self.enabled = enabled
+        self.start = time.perf_counter()
+        self._shown = -1
+
+    def __call__(self, fraction: float) -> None:
+        """Report the fraction done (0..1), at most every 10 %."""
+        tenth = int(fraction * 10)
+        if not self.enabled or tenth == self._shown:
+            return
+        self._shown = tenth
+        elapsed = time.perf_counter() - self.start
+        end = '\n' if fraction >= 1.0 else ''
+        print(f'\r{self.label}: {fraction * 100:3.0f} % ({elapsed:.1f} s)', end=end,
+              file=sys.stderr, flush=True)
+
+
+def run_labelled(runs: Sequence[tuple[str, Scenario]], quiet: bool) -> list[tuple[str, Trace]]:
+    """Simulate each scenario, with progress on stderr for long runs."""
+    traces = []
+    for label, scenario in runs:
+        long_run = scenario.duration / scenario.control_period > 20_000
+        progress = Progress(f'{scenario.name} [{label}]', long_run and not quiet)
+        traces.append((label, simulate(scenario, progress=progress)))
+    return traces
+
+
+def report(traces: list[tuple[str, Trace]], args: argparse.Namespace, name: str,
+           key: str) -> int:
+    """Print the metrics table, write the plot (and JSON); exit code 1 if any run fell."""
+    metrics = [(label, compute_metrics(trace)) for label, trace in traces]
+    print(format_table(metrics))
+    out = Path(args.out) if args.out else Path('out') / name
+    out.mkdir(parents=True, exist_ok=True)
+    png = out / f'{name}.png'
+    if len(traces) == 1:
+        plot_run(traces[0][1], png, title=f'{name}: {traces[0][0]}')
+    else:
+        plot_overlay(traces, png, title=name)
+    print(f'plot: {png}')
+    if args.json:
+        write_json(Path(args.json), metrics, key, single=len(traces) == 1)
+        print(f'metrics: {args.json}')
+    for label, trace in traces:
+        if trace.fell:
+            print(f'FELL [{label}] at t = {trace.fall_time:.3f} s: {trace.fall_reason}',
+                  file=sys.stderr)
+    return 1 if any(trace.fell for _, trace in traces) else 0
+
+
+def write_json(path: Path, metrics: list[tuple[str, RunMetrics]], key: str,
+               single: bool) -> None:
+    """One JSON object for a single run; a list of objects, each with ``key``, for several."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if single:
+        payload: object = metrics[0][1].as_dict()
+    else:
+        payload = [{key: label, **m.as_dict()} for label, m in metrics]
+    path.write_text(json.dumps(payload, indent=2) + '\n', encoding='utf-8')
+
+
+def command_run(args: argparse.Namespace) -> int:
+    """``run``: one scenario (or its sweep), metrics table, plot, optional JSON."""
+    scenario = load_scenario(args.scenario).with_overrides(
+        controller=args.controller, pole=args.pole, duration=args.duration)
+    if scenario.sweep is not None and args.pole is None:
+        parameter, values = scenario.sweep
+        runs = [(f'{parameter}={value:g}', replace(scenario, controller_params=dict(
+            scenario.controller_params, **{parameter: value}))) for value in values]
+    else:
+        runs = [(scenario.controller, scenario)]
+    return report(run_labelled(runs, args.quiet), args, scenario.name, key=scenario.sweep[0]
+                  if scenario.sweep and args.pole is None else 'controller')
+
+
+def command_compare(args: argparse.Namespace) -> int:
+    """``compare``: the same scenario with several controllers, one overlay plot and table."""
+    names = [name.strip() for name in args.controllers.split(',') if name.strip()]
+    if not names:
+        raise ScenarioError('--controllers: give at least one controller name')
+    base = load_scenario(args.scenario).with_overrides(duration=args.duration)
+    runs = [(name, base.with_overrides(controller=name, pole=args.pole)) for name in names]
+    return report(run_labelled(runs, args.quiet), args, f'{base.name}_compare', key='controller')
+
+
+def command_list(args: argparse.Namespace) -> int:
+    """``list``: shipped scenarios and controllers."""
+    print('scenarios:')
+    for name, path in sorted(shipped_scenarios().items()):
+        print(f'  {name:22s} {load_scenario(str(path)).description}')
+    print('controllers:')
+    for name, cls in CONTROLLERS.items():
+        params = ', '.join(f'{s.name}={s.default:g} {s.unit}' for s in cls.parameters)
+        print(f'  {name:22s} {cls.summary} [{params}]')
+    return 0
+
+
+def cli_angle(text: str, where: str) -> float:
+    """An angle typed on the command line: rad, or degrees with a 'deg' suffix (-90deg)."""
+    stripped = text.strip()
+    if stripped.endswith('deg'):
+        return angle_value(f'{stripped[:-3].strip()} deg', where)
+    try:
+        return angle_value(float(stripped), where)
+    except ValueError:
+        raise ScenarioError(f'{where}: expected an angle in rad or as -90deg, got {text!r}') from None
+
+
+def command_gains(args: argparse.Namespace) -> int:
+    """``gains``: the balanced q1d, the gains and the closed-loop eigenvalues for a target."""
+    q2d = cli_angle(args.q2d, '--q2d')
+    model = RobotModel(robot_parameters(args.robot, '--robot'))
+    params = {} if args.pole is None else {'pole': args.pole}
+    controller = make_controller(args.controller, model, params)
+    coeffs = balance_coefficients(model, q2d)
+    poles = closed_loop_poles(model, controller, Reference(q2d))
+    controller.torque(JointState(coeffs.q1d, q2d, 0.0, 0.0))
+    print(f'controller: {args.controller} {controller.params}')
+    print(f'target:     q2d = {q2d:.6f} rad ({math.degrees(q2d):.3f} deg)')
+    print(f'balanced:   q1d = {coeffs.q1d:.6f} rad ({math.degrees(coeffs.q1d):.3f} deg)')
+    print(f'eq (14):    K = {coeffs.K:.6g}, gamma2 = {coeffs.gamma2:.6g}, a = {coeffs.a:.6g}, '
+          f'beta = {coeffs.beta:.6g}, gamma1 = {coeffs.gamma1:.6g}')
+    internal = controller.report()
+    skip = {'L', 'L_ref', 'X', 'X_dot', 'torque', 'q1d', 'q2d'}
+    print('gains:      ' + ', '.join(f'{k} = {v:.6g}' for k, v in internal.items()
+                                     if k not in skip))
+    print('closed-loop eigenvalues (numerical Jacobian of the nonlinear loop):')
+    for pole in poles:
+        print(f'  {pole.real:+.4f} {pole.imag:+.4f}j')
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser, with one sub-command per job."""
+    parser = argparse.ArgumentParser(
+        prog='balancer-sim', formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='Simulate the 2D balancer offline (no ROS): the paper\'s experiments or '
+                    'your own scenario files.', epilog=EPILOG)
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+
+    def outputs(p: argparse.ArgumentParser) -> None:
+        p.add_argument('--duration', type=float, metavar='S', help='override the duration (s)')
+        p.add_argument('--pole', type=float, metavar='P',
+                       help='override the controller\'s pole parameter (poles at -P, 1/s)')
+        p.add_argument('--out', metavar='DIR', help='folder for the plot (default out/NAME)')
+        p.add_argument('--json', metavar='FILE', help='also write the metrics as JSON')
+        p.add_argument('--quiet', action='store_true', help='no progress line on stderr')
+
+    run = sub.add_parser('run', help='run a scenario, print metrics, write the plot',
+                         description='Run a shipped scenario (see `list`) or a scenario file. '
+                                     'Exit code 1 if the robot fell, 2 on bad input.')
+    run.add_argument('scenario', metavar='SCENARIO', help='shipped name or path of a .yaml file')
+    run.add_argument('--controller', metavar='NAME', help=f'one of {", ".join(CONTROLLERS)}')
+    outputs(run)
+    run.set_defaults(handler=command_run)
+
+    compare = sub.add_parser('compare', help='run one scenario with several controllers',
+                             description='Run the same scenario once per controller; one '
+                                         'overlay plot, one table, JSON list with --json.')
+    compare.add_argument('scenario', metavar='SCENARIO')
+    compare.add_argument('--controllers', required=True, metavar='A,B,C',
+                         help=f'comma-separated, from {", ".join(CONTROLLERS)}')
+    outputs(compare)
+    compare.set_defaults(handler=command_compare)
+
+    listing = sub.add_parser('list', help='list shipped scenarios and controllers')
+    listing.set_defaults(handler=command_list)
+
+    gains = sub.add_parser('gains', help='gains and closed-loop eigenvalues at a target',
+                           description='Print the balanced q1d, the gains, K and gamma2 of '
+                                       'eq (14) and the closed-loop eigenvalues for a target.')
+    gains.add_argument('--q2d', required=True, metavar='ANGLE',
+                       help='target hip angle: rad, or degrees as -90deg')
+    gains.add_argument('--pole', type=float, metavar='P', help='pole parameter (1/s)')
+    gains.add_argument('--controller', default='angular_momentum', metavar='NAME',
+                       help=f'one of {", ".join(CONTROLLERS)} (default angular_momentum)')
+    gains.add_argument('--robot', default='table1_simulator', metavar='SET',
+                       help='parameter set: table1_simulator (default) or table1_controller')
+    gains.set_defaults(handler=command_gains)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse, run, turn bad input into ``error: ...`` and exit code 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.handler(args)
+    except BalancerError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('interrupted', file=sys.stderr)
+        return 130
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
