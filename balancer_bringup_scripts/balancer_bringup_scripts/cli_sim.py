@@ -35,7 +35,7 @@ from balancer_plant.model import JointState, RobotModel
 EPILOG = """\
 examples:
   balancer-sim list
-  balancer-sim run straighten                  # Fig. 3: metrics table + out/straighten/straighten.png
+  balancer-sim run straighten            # Fig. 3: metrics table, out/straighten/straighten.png
   balancer-sim run crouch --controller angular_momentum_2012 --json crouch.json
   balancer-sim run poles                       # Fig. 6: one run per pole, overlay plot
   balancer-sim run my_robot.yaml --pole 5 --duration 10
@@ -156,7 +156,8 @@ def cli_angle(text: str, where: str) -> float:
     try:
         return angle_value(float(stripped), where)
     except ValueError:
-        raise ScenarioError(f'{where}: expected an angle in rad or as -90deg, got {text!r}') from None
+        raise ScenarioError(f'{where}: expected an angle in rad or as -90deg, '
+                            f'got {text!r}') from None
 
 
 def command_gains(args: argparse.Namespace) -> int:

@@ -1,4 +1,4 @@
-"""Command profiles: the hip command q2d(t) of a scenario, as steps, ramps, sines and piecewise lines.
+"""Command profiles: the hip command q2d(t) as steps, ramps, sines and piecewise lines.
 
 A profile is a list of segments, each starting at its own time ``at`` (s). Before the first one
 the command is the profile's initial value; a segment starts from the value the command has when
@@ -97,8 +97,7 @@ class CommandProfile:
 
     def change_times(self) -> list[float]:
         """Times at which the command starts or stops moving (segment starts and ends)."""
-        times = sorted({s.at for s in self.segments} | {s.end for s in self.segments})
-        return times
+        return sorted({s.at for s in self.segments} | {s.end for s in self.segments})
 
     def is_trajectory_at(self, t: float) -> bool:
         """True while a ramp, sine or points segment is in progress at time t."""

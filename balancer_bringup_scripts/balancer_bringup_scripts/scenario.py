@@ -108,7 +108,7 @@ def load_scenario(name_or_path: str) -> Scenario:
 
 def robot_parameters(value: Any, where: str, *, same_as: RobotParameters | None = None
                      ) -> RobotParameters:
-    """A parameter set: a name from PARAMETER_SETS, 'same', or a mapping over Table 1's middle column."""
+    """A parameter set: a PARAMETER_SETS name, 'same', or a mapping over Table 1 (simulator)."""
     if value == 'same' and same_as is not None:
         return same_as
     if isinstance(value, str):

@@ -61,7 +61,7 @@ def simulate(scenario: Scenario, *, progress: ProgressCallback | None = None) ->
                                  scenario.controller_params)
     plant = TorquePlant(plant_model, scenario.initial_state, scenario.substeps)
     period = scenario.control_period
-    samples = int(round(scenario.duration / period)) + 1
+    samples = round(scenario.duration / period) + 1
     trace = Trace.allocate(samples, scenario=scenario.name, controller=scenario.controller,
                            step=step_window(scenario), tracking_window=scenario.tracking_window,
                            link_lengths=(scenario.robot.l1, scenario.robot.l2))
@@ -89,7 +89,7 @@ def simulate(scenario: Scenario, *, progress: ProgressCallback | None = None) ->
         torque = controller.torque(state)
         row = (t, *state, state.q1, state.q2, state.q1_dot, state.q2_dot, sample.q2,
                sample.q2_dot, q1_ref, torque, torque)
-        for column, value in zip(columns, row):
+        for column, value in zip(columns, row, strict=True):
             column[k] = value
         plant.advance(torque, period)
         if progress is not None and k % report_every == 0:

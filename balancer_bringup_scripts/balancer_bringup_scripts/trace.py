@@ -39,7 +39,7 @@ SERIES: tuple[tuple[str, str, str], ...] = (
 
 @dataclass
 class StepWindow:
-    """A setpoint step to analyse: from ``start`` to ``end`` (s), q2 from ``initial`` to ``target``."""
+    """A setpoint step to analyse: ``start`` to ``end`` (s), q2 from ``initial`` to ``target``."""
 
     start: float
     end: float

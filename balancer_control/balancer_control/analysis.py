@@ -1,4 +1,4 @@
-"""Local analysis of any controller on the full nonlinear model: the closed loop's Jacobian at a target.
+"""Local analysis of any controller on the nonlinear model: the closed-loop Jacobian at a target.
 
 This is deliberately independent of each controller's own gain design (it differentiates the
 nonlinear closed loop numerically), so it can check any of them: eq (13)'s claim that all poles sit

@@ -45,7 +45,7 @@ class BalanceCoefficients:
 
 
 def validate_pole(pole: float) -> float:
-    """Return ``pole`` if it is a usable pole magnitude p (poles at -p), else raise ParameterError."""
+    """``pole`` as a float if it is a usable magnitude p (poles at -p), else ParameterError."""
     if isinstance(pole, bool) or not isinstance(pole, (int, float)) or not math.isfinite(pole):
         raise ParameterError(f'pole must be a finite number, got {pole!r}')
     if pole <= 0:
@@ -152,7 +152,8 @@ def gains_2012(coeffs: BalanceCoefficients, c4: float, c5: float, pole: float) -
     g_k = g * coeffs.K
     return Gains2012(
         kp=coeffs.a * a1 / g_k,
-        kd=(coeffs.a * a2 - coeffs.beta - coeffs.gamma1 * ks_eq) / g_k + g * c5 * s12 / coeffs.gamma2,
+        kd=((coeffs.a * a2 - coeffs.beta - coeffs.gamma1 * ks_eq) / g_k
+            + g * c5 * s12 / coeffs.gamma2),
         kdd=coeffs.a * a3 / g_k,
         mechanism_pole=p0_4 ** 0.25,
         fourth_pole=r,

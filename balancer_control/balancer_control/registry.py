@@ -1,4 +1,4 @@
-"""The controller registry: name -> controller class. Adding a controller is one module plus one entry here."""
+"""The controller registry: name -> class. A new controller is one module plus one entry here."""
 
 from __future__ import annotations
 

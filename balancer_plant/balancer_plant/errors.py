@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 class BalancerError(Exception):
-    """Base class of every error the project raises on bad input; CLIs print it without a traceback."""
+    """Base of every error raised on bad input; CLIs print it without a traceback."""
 
 
 class ParameterError(BalancerError, ValueError):

@@ -1,4 +1,4 @@
-"""The angular-momentum balance controllers: eq (12) of the 2015 paper and its 2012 predecessor, eq (11).
+"""The angular-momentum balance controllers: eq (12) of the 2015 paper and the 2012 eq (11).
 
 Both compute L (eq 4), L' = -c g X (eq 5) and L'' = -c g X' (eq 6) from the state with the
 controller's own model, and differ in the term that pulls the hip to its target:
