@@ -18,8 +18,9 @@ from balancer_plant.model import RobotModel
 NEUTRAL_TOLERANCE = 1e-3
 """|gamma2| below this fraction of g (c4 + c5) is treated as neutral balance (gamma2 = 0)."""
 
-UNCONTROLLABLE_TOLERANCE = 1e-3
-"""|K| below this fraction of its scale (c4 + c5)(c1 + c2) is treated as uncontrollable (K = 0).
+UNCONTROLLABLE_TOLERANCE = 1e-4
+"""|G_V| = |K| / (r H11) below this is treated as uncontrollable (K = 0); G_V is the dimensionless
+velocity gain of Appendix II (eq 39; about -0.17 upright for Table 1).
 
 Both tolerances exist because the gains grow like 1/gamma2 and 1/K: a target that is merely close
 to neutral or uncontrollable would command absurd torques, so it is refused as well.
@@ -74,9 +75,12 @@ def balance_coefficients(model: RobotModel, q2d: float) -> BalanceCoefficients:
     if abs(gamma2) < NEUTRAL_TOLERANCE * k.g * (k.c4 + k.c5):
         raise TargetError(f'q2d = {q2d:.6g} rad is (close to) a neutral balance: gamma2 = '
                           f'{gamma2:.3g} (eq 14), the CoM is over the foot for every q1')
-    if abs(big_k) < UNCONTROLLABLE_TOLERANCE * (k.c4 + k.c5) * (k.c1 + k.c2):
+    r = math.sqrt(k.c4 ** 2 + k.c5 ** 2 + 2.0 * k.c4 * k.c5 * cos2)
+    velocity_gain = -big_k / (r * gamma1)
+    if abs(velocity_gain) < UNCONTROLLABLE_TOLERANCE:
         raise TargetError(f'q2d = {q2d:.6g} rad is (close to) uncontrollable: K = {big_k:.3g} '
-                          '(eq 14), the hip torque has no effect on the CoM there (Appendix II)')
+                          f'(eq 14), velocity gain G_V = {velocity_gain:.3g} (eq 39): the hip '
+                          'torque has no effect on the CoM there (Appendix II)')
     return BalanceCoefficients(q1d=q1d, q2d=q2d, a=a, K=big_k, beta=beta,
                                gamma1=gamma1, gamma2=gamma2, g=k.g)
 
