@@ -15,7 +15,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from balancer_bringup_scripts.metrics import compute_metrics
+from balancer_bringup_scripts.metrics import MetricsError, compute_metrics
 from balancer_bringup_scripts.trace import Trace
 from balancer_plant.errors import BalancerError
 
@@ -166,7 +166,10 @@ def _snapshot_rows(trace: Trace) -> npt.NDArray[np.intp]:
     start, end = float(trace.t[0]), float(trace.t[-1])
     if trace.step is not None and start <= trace.step.start <= end:
         start, end = trace.step.start, min(trace.step.end, end)
-        settling = compute_metrics(trace).settling_time_s
+        try:
+            settling = compute_metrics(trace).settling_time_s
+        except MetricsError:  # e.g. a non-finite column: draw the whole window
+            settling = None
         if settling is not None and settling > 0.0:
             end = min(end, start + 1.25 * settling)
     instants = np.linspace(start, end, SNAPSHOTS) if end > start else np.array([start])
