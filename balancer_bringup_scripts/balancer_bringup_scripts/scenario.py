@@ -229,13 +229,14 @@ def parse_scenario(data: Any, *, default_name: str = 'scenario', source: str = '
                                 f'the run (duration {duration:g} s)')
 
     metrics = top.section('metrics')
-    steps = [i for i, s in enumerate(command.segments) if s.kind == 'step']
+    steps = [i for i, s in enumerate(command.segments)
+             if s.kind == 'step' and s.value != command.start_value(i)]  # a real change
     step_index: int | None = steps[0] if steps else None
     if metrics.has('step'):
         raw_index = metrics.number('step', minimum=0, maximum=max(len(command.segments) - 1, 0))
-        if raw_index != int(raw_index) or command.segments[int(raw_index)].kind != 'step':
+        if raw_index != int(raw_index) or int(raw_index) not in steps:
             raise ScenarioError(f'metrics.step: {raw_index:g} is not the index of a step '
-                                f'segment (steps are at {steps})')
+                                f'segment that changes the command (those are {steps})')
         step_index = int(raw_index)
     window = metrics.raw('tracking_window')
     tracking: tuple[float, float] | None = None

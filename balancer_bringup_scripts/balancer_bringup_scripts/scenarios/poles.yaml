@@ -1,7 +1,8 @@
 # Fig. 6 (Sect. 7.1): effect of the pole location on the straightening motion.
 # The straightening of Fig. 3, run once per pole in `sweep`; the paper does not list its poles.
+# Beyond about -11 the wrong-way motion is so large that the tip of link 2 hits the ground.
 name: poles
-description: "Fig. 6: straightening with the poles at -4, -7, -10 and -13"
+description: "Fig. 6: straightening with the poles at -4, -5.5, -7, -8.5 and -10"
 duration: 5.0
 control_period: 0.001
 robot: table1_simulator
@@ -16,4 +17,4 @@ command:
   - {at: 0.0, step: 0 deg}
 sweep:
   parameter: pole
-  values: [4.0, 7.0, 10.0, 13.0]
+  values: [4.0, 5.5, 7.0, 8.5, 10.0]

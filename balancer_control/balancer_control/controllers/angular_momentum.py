@@ -6,10 +6,11 @@ controller's own model, and differ in the term that pulls the hip to its target:
 * 2015, eq (12): a virtual spring ks (q2d - q2) plus the gravity compensator tau_g of the
   current configuration. Gains by pole placement, eqs (21)-(23): all four poles at -pole.
 * 2012, eq (11): the feed-forward tau_g^d of the target configuration. Its mechanism fixes the
-  product of the poles; see :func:`balancer_control.gains.gains_2012`.
+  product of the poles; see :func:`balancer_control.gains.gains_2012`. It has no L_d: a
+  trajectory is followed as a moving setpoint (gains still scheduled on q2d(t)).
 
-Trajectory following (Sect. 6): L is replaced by L - L_d, L_d from eq (24), and the gains are
-scheduled on q2d(t) (recomputed whenever q2d changes).
+Trajectory following (Sect. 6, the 2015 controller): L is replaced by L - L_d, L_d from eq (24),
+and the gains are scheduled on q2d(t) (recomputed whenever q2d changes).
 """
 
 from __future__ import annotations
@@ -47,7 +48,11 @@ class AngularMomentumController(Controller):
         if reference.q2 != self._gains_q2d:
             self._schedule_gains(reference.q2)
             self._gains_q2d = reference.q2
-        self.l_ref = self.model.balanced_angular_momentum(reference.q2, reference.q2_dot)
+        self.l_ref = self._momentum_reference(reference)
+
+    def _momentum_reference(self, reference: Reference) -> float:
+        """L_d of eq (24): zero for a setpoint, the balanced momentum along a trajectory."""
+        return self.model.balanced_angular_momentum(reference.q2, reference.q2_dot)
 
     def _schedule_gains(self, q2d: float) -> None:
         """Recompute the gains for the balanced configuration of q2d (eqs 14, 21-23)."""
@@ -80,7 +85,7 @@ class AngularMomentumController(Controller):
 
 
 class AngularMomentum2012Controller(AngularMomentumController):
-    """Eq (11): tau = kdd L'' + kd L' + kp (L - L_d) + tau_g^d (Azad & Featherstone 2012)."""
+    """Eq (11): tau = kdd L'' + kd L' + kp L + tau_g^d (Azad & Featherstone 2012)."""
 
     name = 'angular_momentum_2012'
     summary = ('Azad & Featherstone 2012, eq (11): angular momentum + feed-forward tau_g^d; '
@@ -101,3 +106,8 @@ class AngularMomentum2012Controller(AngularMomentumController):
     def _hip_term(self, state: JointState) -> float:
         """The feed-forward gravity torque of the target configuration, tau_g^d of eq (9)."""
         return self.hip_feedforward
+
+    def _momentum_reference(self, reference: Reference) -> float:
+        """Zero: L_d (eq 24) is the 2015 paper's addition; the 2012 law regulates L to zero and
+        follows a trajectory only as a moving setpoint, hence the lag of Fig. 5."""
+        return 0.0
