@@ -14,9 +14,11 @@ SOURCES := $(shell find $(PY_PACKAGES) -name '*.py' -o -name 'setup.py' -o -name
 
 .PHONY: install demo test lint bench clean
 
-$(STAMP): requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py)
+$(STAMP): requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) \
+		$(addprefix balancer_msgs/,CMakeLists.txt package.xml pyproject.toml) $(wildcard balancer_msgs/msg/*.msg)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation ./balancer_msgs
 	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps $(foreach p,$(PY_PACKAGES),-e ./$(p))
 	touch $(STAMP)
 
