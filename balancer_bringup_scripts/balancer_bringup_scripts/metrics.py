@@ -152,6 +152,7 @@ def format_table(rows: list[tuple[str, RunMetrics]]) -> str:
 
 
 def _format_value(value: float | bool | None, none_text: str) -> str:
+    """One table cell: 3 decimals, yes/no, or ``none_text`` for None."""
     if value is None:
         return none_text
     if isinstance(value, bool):
@@ -160,6 +161,7 @@ def _format_value(value: float | bool | None, none_text: str) -> str:
 
 
 def _check_trace(trace: Trace) -> None:
+    """Refuse what would give NaNs or nonsense: non-finite columns, unordered t, bad windows."""
     for name in CHECKED_COLUMNS:
         column: FloatArray = getattr(trace, name)
         bad = np.flatnonzero(~np.isfinite(column))
@@ -175,6 +177,7 @@ def _check_trace(trace: Trace) -> None:
 
 
 def _check_step(step: StepWindow) -> None:
+    """A step window must be finite, ordered in time and of nonzero size."""
     values = (step.start, step.end, step.initial, step.target)
     if not all(math.isfinite(v) for v in values):
         raise MetricsError(f'step: every field must be finite, got {step}')
