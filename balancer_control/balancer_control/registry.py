@@ -10,6 +10,9 @@ from balancer_control.controllers.angular_momentum import (
     AngularMomentumController,
 )
 from balancer_control.controllers.base import Controller
+from balancer_control.controllers.berkemeier_fearing import BerkemeierFearingController
+from balancer_control.controllers.grizzle import GrizzleController
+from balancer_control.controllers.lqr import LqrController
 from balancer_plant.errors import ParameterError
 from balancer_plant.model import RobotModel
 
@@ -17,6 +20,9 @@ CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls for cls in (
         AngularMomentumController,
         AngularMomentum2012Controller,
+        LqrController,
+        BerkemeierFearingController,
+        GrizzleController,
     )
 }
 """Every controller the project ships, by registry name."""

@@ -1,0 +1,158 @@
+"""Grizzle, Moog & Chevallereau's nonlinear controller (2005) as compared in Sect. 8, reconstructed.
+
+The output y = (L - L_d) + K (gamma0 - gamma0_d) combines the conjugate momentum L (eq 4) with the
+partially integrated momentum gamma0 = q1 + Gamma(q2), gamma0' = L / H11. It has relative degree
+three, y''' = A3 + b tau, and the law tau = (v - A3 + r''') / b imposes (s + pole)^3 on y; the
+zero dynamics are gamma0~' = -(K / H11) gamma0~. Derivation and choices: docs/comparison.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from balancer_control.controllers.base import Controller, ParameterSpec, Reference
+from balancer_control.gains import balance_coefficients
+from balancer_plant.errors import BalancerError
+from balancer_plant.model import JointState, RobotModel
+
+SINGULARITY_FRACTION = 0.1
+"""|b| below this fraction of its value at the target (or of the other sign) is refused."""
+
+DERIVATIVE_STEP = 1e-2
+"""Step (rad) of the finite differences of L_d / q2d' and gamma0_d in q2d, for trajectories."""
+
+
+class ControllerSingularityError(BalancerError, ArithmeticError):
+    """The control law is at (or near) its singularity and would command an absurd torque."""
+
+
+def gamma_offset(model: RobotModel, q2: float) -> float:
+    """Gamma(q2) = integral of H12/H11 from 0 to q2, so that d(q1 + Gamma)/dt = L / H11 (eq 4)."""
+    k = model.k
+    big_a, big_b = k.c1 + k.c2, 2.0 * k.c3
+    root = math.sqrt(big_a * big_a - big_b * big_b)
+    turns = round(q2 / (2.0 * math.pi))
+    x = q2 - 2.0 * math.pi * turns
+    half = 0.5 * x
+    if abs(abs(x) - math.pi) < 1e-12:
+        inner = math.copysign(0.5 * math.pi, x)
+    else:
+        inner = math.atan(math.sqrt((big_a - big_b) / (big_a + big_b)) * math.tan(half))
+    per_turn = math.pi + (k.c2 - k.c1) * math.pi / root
+    return half + (k.c2 - k.c1) / root * inner + turns * per_turn
+
+
+def derivatives(f: Callable[[float], float], x: float, h: float) -> tuple[float, float, float]:
+    """First three derivatives of a smooth scalar function by five-point central differences."""
+    fm2, fm1, f0, fp1, fp2 = (f(x + i * h) for i in (-2, -1, 0, 1, 2))
+    return ((fm2 - 8.0 * fm1 + 8.0 * fp1 - fp2) / (12.0 * h),
+            (-fm2 + 16.0 * fm1 - 30.0 * f0 + 16.0 * fp1 - fp2) / (12.0 * h * h),
+            (-fm2 + 2.0 * fm1 - 2.0 * fp1 + fp2) / (2.0 * h ** 3))
+
+
+class GrizzleController(Controller):
+    """tau = (v - A3 + r''') / b, v = -3p y'' - 3p^2 y' - p^3 y (Grizzle et al. 2005)."""
+
+    name = 'grizzle'
+    summary = ("Grizzle et al. (Sect. 8), reconstructed: output L + K (gamma0 - gamma0_d) of "
+               'relative degree three, error-equation eigenvalues at -pole')
+    parameters = (
+        ParameterSpec(name='pole', default=7.0, unit='1/s', minimum=0.0, maximum=1000.0,
+                      exclusive_minimum=True,
+                      description='the error equation of y has a triple eigenvalue at -pole; '
+                                  'paper: 7 (Sect. 8)'),
+        ParameterSpec(name='k_gain', default=0.8, unit='N m s/rad', minimum=0.0, maximum=100.0,
+                      exclusive_minimum=True,
+                      description='the K of Grizzle et al.: zero-dynamics eigenvalue -K/H11(q2d);'
+                                  ' too large drives b to zero (singularity) during the motions'),
+    )
+
+    def __init__(self, model: RobotModel, params: Mapping[str, Any] | None = None) -> None:
+        super().__init__(model, params)
+        self.q1d = self.q2d = 0.0
+        self.b_target = 0.0
+        self.r = (0.0, 0.0, 0.0, 0.0)
+        """The reference part of y and its first three derivatives: L_d + K gamma0_d."""
+        self._last: dict[str, float] = {}
+
+    def _retarget(self, reference: Reference) -> None:
+        coeffs = balance_coefficients(self.model, reference.q2)
+        h11, h12, h22 = self.model.mass_matrix(reference.q2)
+        big_k = self.params['k_gain']
+        q2d = reference.q2
+        self.q1d, self.q2d = coeffs.q1d, q2d
+        self.b_target = -coeffs.g * coeffs.K / (h11 * h22 - h12 * h12)
+        n0 = self.model.balanced_q1(q2d) + gamma_offset(self.model, q2d)
+        if reference.is_setpoint:
+            self.r = (big_k * n0, 0.0, 0.0, 0.0)
+            return
+        m0 = self.model.balanced_angular_momentum(q2d, 1.0)
+        m1, m2, m3 = derivatives(lambda s: self.model.balanced_angular_momentum(s, 1.0), q2d,
+                                 DERIVATIVE_STEP)
+        n1, n2, n3 = derivatives(
+            lambda s: self.model.balanced_q1(s) + gamma_offset(self.model, s), q2d,
+            DERIVATIVE_STEP)
+        w, a, j = reference.q2_dot, reference.q2_ddot, reference.q2_dddot
+        ld = (m0 * w, m1 * w * w + m0 * a, m2 * w ** 3 + 3.0 * m1 * w * a + m0 * j,
+              m3 * w ** 4 + 6.0 * m2 * w * w * a + 3.0 * m1 * a * a + 4.0 * m1 * w * j)
+        nd = (n0, n1 * w, n2 * w * w + n1 * a, n3 * w ** 3 + 3.0 * n2 * w * a + n1 * j)
+        self.r = (ld[0] + big_k * nd[0], ld[1] + big_k * nd[1], ld[2] + big_k * nd[2],
+                  ld[3] + big_k * nd[3])
+
+    def output(self, state: JointState) -> tuple[float, float, float, float, float]:
+        """y, y', y'' (reference removed), and A3, b of y''' = A3 + b tau, at ``state``."""
+        model, k = self.model, self.model.k
+        big_k, g = self.params['k_gain'], k.g
+        q1, q2, w1, w2 = state
+        h11, h12, h22 = model.mass_matrix(q2)
+        det = h11 * h22 - h12 * h12
+        s1, s12, s2 = math.sin(q1), math.sin(q1 + q2), math.sin(q2)
+        cos1, cos12, cos2 = math.cos(q1), math.cos(q1 + q2), math.cos(q2)
+        w12 = w1 + w2
+        big_l = h11 * w1 + h12 * w2
+        g1 = g * (k.c4 * cos1 + k.c5 * cos12)
+        y0 = big_l + big_k * (q1 + gamma_offset(model, q2))
+        y1 = -g1 + big_k * big_l / h11
+        y2 = (g * (k.c4 * s1 * w1 + k.c5 * s12 * w12)
+              + big_k * (-g1 / h11 + 2.0 * k.c3 * s2 * big_l * w2 / h11 ** 2))
+        df_dw1 = g * (k.c4 * s1 + k.c5 * s12) + 2.0 * big_k * k.c3 * s2 * w2 / h11
+        df_dw2 = g * k.c5 * s12 + 2.0 * big_k * k.c3 * s2 * (h12 * w2 + big_l) / h11 ** 2
+        df_dq1 = (g * (k.c4 * cos1 * w1 + k.c5 * cos12 * w12)
+                  + big_k * g * (k.c4 * s1 + k.c5 * s12) / h11)
+        df_dq2 = g * k.c5 * cos12 * w12 + big_k * (
+            g * k.c5 * s12 / h11 - 2.0 * k.c3 * s2 * g1 / h11 ** 2
+            + 2.0 * k.c3 * w2 * ((cos2 * big_l - k.c3 * s2 * s2 * (2.0 * w1 + w2)) / h11 ** 2
+                                 + 4.0 * k.c3 * s2 * s2 * big_l / h11 ** 3))
+        a1, a2 = model.forward_dynamics(state, 0.0)
+        a3 = df_dq1 * w1 + df_dq2 * w2 + df_dw1 * a1 + df_dw2 * a2
+        b = (-df_dw1 * h12 + df_dw2 * h11) / det
+        r0, r1, r2, _ = self.r
+        return y0 - r0, y1 - r1, y2 - r2, a3, b
+
+    def torque(self, state: JointState) -> float:
+        """Input-output linearisation of y: tau = (v - A3 + r''') / b.
+
+        Raises ControllerSingularityError where |b| has fallen below SINGULARITY_FRACTION of its
+        value at the target (or changed sign): the torque would grow without bound.
+        """
+        self.require_reference()
+        p = self.params['pole']
+        y0, y1, y2, a3, b = self.output(state)
+        if b * self.b_target <= 0.0 or abs(b) < SINGULARITY_FRACTION * abs(self.b_target):
+            raise ControllerSingularityError(
+                f'{self.name}: decoupling term b = {b:.4g} (y\'\'\' = A3 + b tau) is below '
+                f'{SINGULARITY_FRACTION:g} of its value {self.b_target:.4g} at the target '
+                f'q2d = {self.q2d:.4g} rad, at q1 = {state.q1:.4g} rad, q2 = {state.q2:.4g} rad, '
+                f'L = {self.model.angular_momentum(state):.4g} kg m^2/s: the law is near its '
+                f"singularity; lower k_gain (now {self.params['k_gain']:g} N m s/rad)")
+        v = -3.0 * p * y2 - 3.0 * p * p * y1 - p ** 3 * y0
+        tau = (v - a3 + self.r[3]) / b
+        self._last = {'y': y0, 'y_dot': y1, 'y_ddot': y2, 'A3': a3, 'b': b, 'torque': tau}
+        return tau
+
+    def report(self) -> dict[str, float]:
+        """y, y', y'', A3, b of the last step, b at the target and the target itself."""
+        return {**self._last, 'b_target': self.b_target, 'q1d': self.q1d, 'q2d': self.q2d,
+                'r': self.r[0]}

@@ -1,0 +1,67 @@
+"""Linear state feedback about the target's balanced configuration, shared by the Sect. 8 laws.
+
+tau = tau_eq - K x~, x~ = (q1 - q1d, q2 - q2d, q1', q2'), with K designed on the linearisation of
+:mod:`balancer_control.linearisation` about the target. Both linear comparison controllers (Spong's
+LQR, Berkemeier & Fearing) are this law with different designs of K. They regulate to setpoints: a
+trajectory sample is treated as the setpoint q2d(t), its derivatives ignored (docs/comparison.md).
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from balancer_control.controllers.base import Controller, Reference
+from balancer_control.linearisation import FloatArray, Linearisation, linearise
+from balancer_plant.errors import TargetError
+from balancer_plant.model import JointState, RobotModel
+
+GAIN_NAMES = ('k_q1', 'k_q2', 'k_q1_dot', 'k_q2_dot')
+"""Report names of the four gains, in state order (N m/rad, N m/rad, N m s/rad, N m s/rad)."""
+
+
+class LinearFeedbackController(Controller):
+    """tau = tau_eq - K x~ about the balanced configuration of q2d; subclasses design K."""
+
+    def __init__(self, model: RobotModel, params: Mapping[str, Any] | None = None) -> None:
+        super().__init__(model, params)
+        self._gains_q2d: float | None = None
+        self.gain = np.zeros(4)
+        self.q1d = self.q2d = self.tau_eq = 0.0
+        self.slowest_pole = 0.0
+        self._last: dict[str, float] = {}
+
+    @abstractmethod
+    def design_gain(self, lin: Linearisation) -> FloatArray:
+        """The gain row K (shape (4,)) for a linearisation; raise TargetError if impossible."""
+
+    def _retarget(self, reference: Reference) -> None:
+        if reference.q2 == self._gains_q2d:
+            return
+        lin = linearise(self.model, reference.q2)
+        gain = self.design_gain(lin)
+        poles = np.linalg.eigvals(lin.A - np.outer(lin.B, gain))
+        if not np.all(np.isfinite(gain)) or np.max(poles.real) >= 0.0:
+            raise TargetError(f'{self.name}: q2d = {reference.q2:.6g} rad: the designed gain does '
+                              f'not stabilise the linearisation (poles {np.round(poles, 3)})')
+        self.gain = gain
+        self.q1d, self.q2d, self.tau_eq = lin.coefficients.q1d, reference.q2, lin.tau_eq
+        self.slowest_pole = float(np.max(poles.real))
+        self._gains_q2d = reference.q2
+
+    def torque(self, state: JointState) -> float:
+        """tau = tau_eq - K x~ (setpoint regulation about the current target)."""
+        self.require_reference()
+        error = np.array([state.q1 - self.q1d, state.q2 - self.q2d, state.q1_dot, state.q2_dot])
+        tau = self.tau_eq - float(self.gain @ error)
+        self._last = {'torque': tau}
+        return tau
+
+    def report(self) -> dict[str, float]:
+        """The torque, the target, tau_eq, the gain row and the slowest designed pole (1/s)."""
+        gains = {name: float(value) for name, value in zip(GAIN_NAMES, self.gain, strict=True)}
+        return {**self._last, 'q1d': self.q1d, 'q2d': self.q2d, 'tau_eq': self.tau_eq,
+                **gains, 'slowest_pole': self.slowest_pole}
