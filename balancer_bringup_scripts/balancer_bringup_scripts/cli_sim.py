@@ -47,6 +47,10 @@ The scenario file format is described in docs/scenarios.md.
 """
 
 
+ANGLE_OPTIONS = ('--q2d',)
+"""Options whose value may be a negative angle."""
+
+
 class Progress:
     """Prints a progress line on stderr for runs long enough to make a person wait."""
 
@@ -154,10 +158,11 @@ def cli_angle(text: str, where: str) -> float:
     if stripped.endswith('deg'):
         return angle_value(f'{stripped[:-3].strip()} deg', where)
     try:
-        return angle_value(float(stripped), where)
+        number = float(stripped)
     except ValueError:
         raise ScenarioError(f'{where}: expected an angle in rad or as -90deg, '
                             f'got {text!r}') from None
+    return angle_value(number, where)
 
 
 def command_gains(args: argparse.Namespace) -> int:
@@ -234,10 +239,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def join_negative_angles(argv: Sequence[str]) -> list[str]:
+    """Let ``--q2d -90deg`` through: argparse would take '-90deg' for an option."""
+    joined: list[str] = []
+    for arg in argv:
+        if joined and joined[-1] in ANGLE_OPTIONS and arg[:1] == '-' and arg[1:2].isdigit():
+            joined[-1] = f'{joined[-1]}={arg}'
+        else:
+            joined.append(arg)
+    return joined
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, turn bad input into ``error: ...`` and exit code 2."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_negative_angles(sys.argv[1:] if argv is None else argv))
     try:
         code: int = args.handler(args)
     except BalancerError as error:

@@ -36,16 +36,16 @@ class ParameterSpec:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(f'{owner}: parameter {self.name} must be a number, '
                                  f'got {value!r}')
-        value = float(value)
-        if not math.isfinite(value):
-            raise ParameterError(f'{owner}: parameter {self.name} must be finite, got {value}')
-        low_ok = value > self.minimum if self.exclusive_minimum else value >= self.minimum
-        if not low_ok or value > self.maximum:
+        number = float(value)
+        if not math.isfinite(number):
+            raise ParameterError(f'{owner}: parameter {self.name} must be finite, got {number}')
+        low_ok = number > self.minimum if self.exclusive_minimum else number >= self.minimum
+        if not low_ok or number > self.maximum:
             low = '(' if self.exclusive_minimum else '['
-            raise ParameterError(f'{owner}: parameter {self.name} = {value:g} {self.unit} is '
+            raise ParameterError(f'{owner}: parameter {self.name} = {number:g} {self.unit} is '
                                  f'outside {low}{self.minimum:g}, {self.maximum:g}]: '
                                  f'{self.description}')
-        return value
+        return number
 
 
 @dataclass(frozen=True)
