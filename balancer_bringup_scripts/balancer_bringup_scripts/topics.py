@@ -1,0 +1,45 @@
+"""Topic names, message types and joint names of the balancer's ROS graph and of its bags.
+
+One place for both: a bag written from an offline trace (:mod:`balancer_bringup_scripts.bag`) has
+the same topics, types and joint names as one recorded from the running nodes. No ROS imports.
+"""
+
+from __future__ import annotations
+
+JOINT_NAMES = ('foot', 'hip')
+"""Joint names in sensor_msgs/JointState: 'foot' is the passive joint q1, 'hip' the actuated q2."""
+
+JOINT_STATES = '/joint_states'
+"""sensor_msgs/JointState: the true state; effort = [0, applied hip torque] (rad, rad/s, N m)."""
+JOINT_STATES_MEASURED = '/joint_states/measured'
+"""sensor_msgs/JointState: encoder readings, positions only (rad)."""
+JOINT_STATES_ESTIMATED = '/joint_states/estimated'
+"""sensor_msgs/JointState: what the controller used: measured positions, estimated velocities."""
+JOINT_STATES_REFERENCE = '/joint_states/reference'
+"""sensor_msgs/JointState of the hip alone: commanded q2d (rad) and its rate (rad/s)."""
+BALANCE_SETPOINT = '/balance_setpoint'
+"""balancer_msgs/BalanceSetpoint: the commanded hip angle q2d (rad)."""
+HIP_COMMAND = '/hip_command'
+"""balancer_msgs/HipCommand: the actuator command of each control period."""
+CONTROLLER_STATE = '/controller_state'
+"""balancer_msgs/ControllerState: the controller's internal quantities each period."""
+PLANT_STATUS = '/plant_status'
+"""balancer_msgs/PlantStatus: sim time, motor electrics, saturation, fall."""
+CLOCK = '/clock'
+"""rosgraph_msgs/Clock: the sim time."""
+RUN_INFO = '/run_info'
+"""std_msgs/String, one message (transient local): the run's description as JSON."""
+
+TOPIC_TYPES: dict[str, str] = {
+    CLOCK: 'rosgraph_msgs/msg/Clock',
+    JOINT_STATES: 'sensor_msgs/msg/JointState',
+    JOINT_STATES_MEASURED: 'sensor_msgs/msg/JointState',
+    JOINT_STATES_ESTIMATED: 'sensor_msgs/msg/JointState',
+    JOINT_STATES_REFERENCE: 'sensor_msgs/msg/JointState',
+    BALANCE_SETPOINT: 'balancer_msgs/msg/BalanceSetpoint',
+    HIP_COMMAND: 'balancer_msgs/msg/HipCommand',
+    CONTROLLER_STATE: 'balancer_msgs/msg/ControllerState',
+    PLANT_STATUS: 'balancer_msgs/msg/PlantStatus',
+    RUN_INFO: 'std_msgs/msg/String',
+}
+"""Every topic of a balancer bag and its message type (rosbag2 spelling)."""
