@@ -20,5 +20,6 @@ setup(
     python_requires='>=3.10',
     entry_points={'console_scripts': [
         'balancer-sim = balancer_bringup_scripts.cli_sim:main',
+        'balancer-bag = balancer_bringup_scripts.cli_bag:main',
     ]},
 )
