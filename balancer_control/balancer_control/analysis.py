@@ -18,8 +18,13 @@ FloatArray = npt.NDArray[np.float64]
 
 def closed_loop_derivative(plant: RobotModel, controller: Controller,
                            x: FloatArray) -> FloatArray:
-    """d/dt of the state (q1, q2, q1', q2') with the controller's torque applied to the plant."""
+    """d/dt of the state (q1, q2, q1', q2') with the controller's torque applied to the plant.
+
+    The controller is reset first, so a dynamic controller is evaluated with its internal state
+    (integrators, observers) at rest: the Jacobian is that of its static part.
+    """
     state = JointState(*(float(v) for v in x))
+    controller.reset()
     return np.array(plant.state_derivative(state, controller.torque(state)))
 
 

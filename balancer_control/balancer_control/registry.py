@@ -9,6 +9,9 @@ from balancer_control.controllers.angular_momentum import (
     AngularMomentum2012Controller,
     AngularMomentumController,
 )
+from balancer_control.controllers.angular_momentum_integral import (
+    AngularMomentumIntegralController,
+)
 from balancer_control.controllers.base import Controller
 from balancer_control.controllers.berkemeier_fearing import BerkemeierFearingController
 from balancer_control.controllers.grizzle import GrizzleController
@@ -23,6 +26,7 @@ CONTROLLERS: dict[str, type[Controller]] = {
         LqrController,
         BerkemeierFearingController,
         GrizzleController,
+        AngularMomentumIntegralController,
     )
 }
 """Every controller the project ships, by registry name."""

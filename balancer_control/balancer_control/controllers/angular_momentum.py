@@ -16,7 +16,7 @@ and the gains are scheduled on q2d(t) (recomputed whenever q2d changes).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 from balancer_control.controllers.base import Controller, ParameterSpec, Reference
 from balancer_control.gains import balance_coefficients, gains_2012, pole_placement_gains
@@ -33,7 +33,7 @@ class AngularMomentumController(Controller):
 
     name = 'angular_momentum'
     summary = 'Azad & Featherstone 2015, eq (12): angular momentum + virtual spring, poles at -pole'
-    parameters = (POLE,)
+    parameters: ClassVar[tuple[ParameterSpec, ...]] = (POLE,)
 
     def __init__(self, model: RobotModel, params: Mapping[str, Any] | None = None) -> None:
         super().__init__(model, params)

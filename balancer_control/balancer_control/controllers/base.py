@@ -80,6 +80,8 @@ class Controller(ABC):
     """One line for ``--help`` and the README."""
     parameters: ClassVar[tuple[ParameterSpec, ...]] = ()
     """The tunables this controller accepts."""
+    period: float = 0.001
+    """Control period Ts (s) for controllers with internal state; whoever runs it may set it."""
 
     def __init__(self, model: RobotModel, params: Mapping[str, Any] | None = None) -> None:
         self.model = model
@@ -109,6 +111,9 @@ class Controller(ABC):
         if self.reference is None:
             raise TargetError(f'{self.name}: no reference set; call set_reference first')
         return self.reference
+
+    def reset(self) -> None:  # noqa: B027 - a hook: most controllers have no state to clear
+        """Clear internal state (integrators, observers); stateless controllers have none."""
 
     @abstractmethod
     def _retarget(self, reference: Reference) -> None:

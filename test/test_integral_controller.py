@@ -1,0 +1,109 @@
+"""The momentum-observer extension, angular_momentum_integral: no steady-state error."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from balancer_control.analysis import closed_loop_jacobian
+from balancer_control.controllers.angular_momentum_integral import (
+    AngularMomentumIntegralController,
+)
+from balancer_control.controllers.base import Controller, Reference
+from balancer_control.registry import make_controller
+from balancer_plant.model import TABLE1_CONTROLLER, TABLE1_SIMULATOR, JointState, RobotModel
+from balancer_plant.plant import TorquePlant
+
+PLANT = RobotModel(TABLE1_SIMULATOR)
+PERIOD = 0.001
+
+
+def run_loop(controller: Controller, q2_start: float, q2_target: float, *, seconds: float,
+             q1_bias: float = 0.0, hip_disturbance: float = 0.0) -> np.ndarray:
+    """Closed loop on the ideal torque source; the controller sees q1 + q1_bias, and the plant
+    receives an extra hip torque the controller does not know about. Rows: t, q1, q2."""
+    controller.set_reference(Reference(q2_target))
+    plant = TorquePlant(PLANT, JointState(PLANT.balanced_q1(q2_start), q2_start, 0.0, 0.0))
+    rows = []
+    for k in range(round(seconds / PERIOD)):
+        state = plant.state
+        seen = JointState(state.q1 + q1_bias, state.q2, state.q1_dot, state.q2_dot)
+        torque = controller.torque(seen)
+        rows.append((k * PERIOD, state.q1, state.q2))
+        plant.advance(torque + hip_disturbance, PERIOD)
+    return np.array(rows)
+
+
+def final_errors_deg(rows: np.ndarray, q2_target: float) -> tuple[float, float]:
+    """True q1 and q2 errors at the end of a run, from the true balanced pose."""
+    return (math.degrees(rows[-1, 1] - PLANT.balanced_q1(q2_target)),
+            math.degrees(rows[-1, 2] - q2_target))
+
+
+def settling_time(rows: np.ndarray, q2_start: float, q2_target: float) -> float:
+    """When q1 or q2 last leaves the 2 % band of its own step (true balanced q1 targets)."""
+    q1_start, q1_target = PLANT.balanced_q1(q2_start), PLANT.balanced_q1(q2_target)
+    outside = np.nonzero(
+        (np.abs(rows[:, 2] - q2_target) > 0.02 * abs(q2_target - q2_start))
+        | (np.abs(rows[:, 1] - q1_target) > 0.02 * abs(q1_target - q1_start)))[0]
+    return float(rows[outside[-1] + 1, 0]) if len(outside) else 0.0
+
+
+@pytest.mark.parametrize(('start', 'target'), [(-math.pi / 2, 0.0), (0.0, -math.pi / 2)])
+def test_one_degree_bias_leaves_no_steady_state_error(start: float, target: float) -> None:
+    bias = math.radians(1.0)
+    paper = run_loop(make_controller('angular_momentum', PLANT), start, target, seconds=6.0,
+                     q1_bias=bias)
+    ours = run_loop(make_controller('angular_momentum_integral', PLANT), start, target,
+                    seconds=6.0, q1_bias=bias)
+    assert abs(final_errors_deg(paper, target)[1]) > 10.0  # the paper's weakness, Sect. 7.3
+    q1_error, q2_error = final_errors_deg(ours, target)
+    assert abs(q2_error) < 0.05
+    assert abs(q1_error) < 0.05
+    perfect = run_loop(make_controller('angular_momentum', PLANT), start, target, seconds=6.0)
+    assert settling_time(ours, start, target) < 1.5 * settling_time(perfect, start, target)
+
+
+def test_model_error_when_crouched_is_removed_too() -> None:
+    estimated = RobotModel(TABLE1_CONTROLLER)
+    paper = run_loop(make_controller('angular_momentum', estimated), 0.0, -math.pi / 2,
+                     seconds=6.0)
+    ours = run_loop(make_controller('angular_momentum_integral', estimated), 0.0, -math.pi / 2,
+                    seconds=6.0)
+    assert abs(final_errors_deg(paper, -math.pi / 2)[1]) > 2.0
+    assert abs(final_errors_deg(ours, -math.pi / 2)[1]) < 0.05
+
+
+def test_observer_estimates_an_unknown_hip_torque_with_first_order_poles() -> None:
+    """Exact model: the estimate's error obeys e' = -ko e whatever the motion (block-triangular
+    closed loop), so r2 = d (1 - exp(-ko t)) and r1 stays zero."""
+    controller = AngularMomentumIntegralController(PLANT, {'pole': 7.0, 'observer_ratio': 0.5})
+    disturbance = 0.05
+    controller.set_reference(Reference(0.0))
+    plant = TorquePlant(PLANT, JointState(PLANT.balanced_q1(-0.5), -0.5, 0.0, 0.0))
+    ko = controller.observer_gain
+    for k in range(1500):
+        torque = controller.torque(plant.state)  # the estimate at step k has seen k periods
+        foot, hip = controller.disturbance
+        assert hip == pytest.approx(disturbance * (1 - (1 - ko * PERIOD) ** k), rel=5e-3,
+                                    abs=2e-5)
+        assert abs(foot) < 5e-5  # Euler vs RK4 discretisation only (d = 0.05)
+        plant.advance(torque + disturbance, PERIOD)
+    assert plant.state.q2 == pytest.approx(0.0, abs=1e-3)  # and the hip still reaches q2d
+
+
+@pytest.mark.parametrize('q2d', [0.0, -math.pi / 2, 1.0])
+def test_with_an_exact_model_its_control_poles_are_eq12s(q2d: float) -> None:
+    """A fresh observer estimates zero, so the linearisation is eq (12)'s: four poles at -p."""
+    jac = closed_loop_jacobian(PLANT, make_controller('angular_momentum_integral', PLANT),
+                               Reference(q2d))
+    np.testing.assert_allclose(np.poly(jac), np.poly([-7.0] * 4), rtol=1e-5)
+
+
+def test_exact_model_runs_like_the_paper_controller() -> None:
+    paper = run_loop(make_controller('angular_momentum', PLANT), -math.pi / 2, 0.0, seconds=3.0)
+    ours = run_loop(make_controller('angular_momentum_integral', PLANT), -math.pi / 2, 0.0,
+                    seconds=3.0)
+    assert np.abs(paper[:, 1:] - ours[:, 1:]).max() < math.radians(0.5)
