@@ -324,6 +324,8 @@ def joint_values(message: Any, columns: JointColumns, topic: str) -> dict[str, f
 def run_info_text(reader: AnyReader) -> str | None:
     """The JSON of the bag's first /run_info message, or None without one."""
     connections = [c for c in reader.connections if c.topic == RUN_INFO]
+    if not connections:  # rosbags reads every topic when given no connections
+        return None
     for connection, _, raw in reader.messages(connections=connections):
         message: Any = reader.deserialize(raw, connection.msgtype)
         return str(message.data)
