@@ -89,7 +89,7 @@ def test_observer_estimates_an_unknown_hip_torque_with_first_order_poles() -> No
         foot, hip = controller.disturbance
         assert hip == pytest.approx(disturbance * (1 - (1 - ko * PERIOD) ** k), rel=5e-3,
                                     abs=2e-5)
-        assert abs(foot) < 5e-5  # Euler vs RK4 discretisation only (d = 0.05)
+        assert abs(foot) < 5e-6  # discretisation only (d = 0.05)
         plant.advance(torque + disturbance, PERIOD)
     assert plant.state.q2 == pytest.approx(0.0, abs=1e-3)  # and the hip still reaches q2d
 

@@ -60,19 +60,20 @@ class AngularMomentumIntegralController(AngularMomentumController):
         self._momentum0: tuple[float, float] | None = None
         self._integral = (0.0, 0.0)
         self._last_rate = (0.0, 0.0)
+        self._last_torque = 0.0
 
     @property
     def observer_gain(self) -> float:
         """ko (1/s): the observer's poles are at -ko."""
         return self.params['pole'] * self.params['observer_ratio']
 
-    def _model_momentum_rate(self, state: JointState, torque: float) -> tuple[float, float]:
-        """p' predicted by the controller's model for a hip torque (no disturbance)."""
+    def _model_momentum_rate(self, state: JointState) -> tuple[float, float]:
+        """p' predicted by the controller's model, less the hip torque (no disturbance)."""
         model = self.model
         k = model.k
         w1, w2 = state.q1_dot, state.q2_dot
         gravity_foot = -k.c * k.g * model.com_x(state.q1, state.q2)
-        hip = (torque - k.c3 * math.sin(state.q2) * (w1 * w1 + w1 * w2)
+        hip = (-k.c3 * math.sin(state.q2) * (w1 * w1 + w1 * w2)
                - model.gravity_torque_hip(state.q1, state.q2))
         return gravity_foot, hip
 
@@ -83,23 +84,29 @@ class AngularMomentumIntegralController(AngularMomentumController):
                 h12 * state.q1_dot + h22 * state.q2_dot)
 
     def _update_observer(self, state: JointState) -> None:
-        """Advance r = ko (p - p0 - integral of (p'_model + r)) by one period, per joint."""
+        """Advance r = ko (p - p0 - integral of (p'_model + r)) by one period, per joint.
+
+        The integral is trapezoidal in the state-dependent part of p', and takes the hip torque
+        as held over the period (it was).
+        """
         momentum = self._generalised_momentum(state)
+        rate = self._model_momentum_rate(state)
         if self._momentum0 is None:
             self._momentum0 = momentum
-            return
-        ko, ts = self.observer_gain, self.period
-        (i1, i2), (m1, m2), (r1, r2) = self._integral, self._last_rate, self.disturbance
-        self._integral = (i1 + ts * (m1 + r1), i2 + ts * (m2 + r2))
-        self.disturbance = (ko * (momentum[0] - self._momentum0[0] - self._integral[0]),
-                            ko * (momentum[1] - self._momentum0[1] - self._integral[1]))
+        else:
+            ko, ts = self.observer_gain, self.period
+            (i1, i2), (m1, m2), (r1, r2) = self._integral, self._last_rate, self.disturbance
+            self._integral = (i1 + ts * (0.5 * (m1 + rate[0]) + r1),
+                              i2 + ts * (0.5 * (m2 + rate[1]) + self._last_torque + r2))
+            self.disturbance = (ko * (momentum[0] - self._momentum0[0] - self._integral[0]),
+                                ko * (momentum[1] - self._momentum0[1] - self._integral[1]))
+        self._last_rate = rate
 
     def torque(self, state: JointState) -> float:
         """Eq (12) with L' and tau_g corrected by the observer's estimates."""
         self._update_observer(state)
-        tau = super().torque(state)
-        self._last_rate = self._model_momentum_rate(state, tau)
-        return tau
+        self._last_torque = super().torque(state)
+        return self._last_torque
 
     def _hip_term(self, state: JointState) -> float:
         """Eq (12)'s spring and tau_g, with kd r1 (the L' correction) and -r2 (tau_g's) added."""
