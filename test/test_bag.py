@@ -293,3 +293,13 @@ def test_cli_metrics_of_a_bag_without_the_topics_exits_2(tmp_path: Path, trace: 
     assert result.returncode == 2
     assert result.stderr.startswith('error: ')
     assert '/joint_states' in result.stderr
+
+
+def test_cli_write_simulates_into_a_new_bag_and_refuses_an_existing_one(tmp_path: Path) -> None:
+    result = run_cli('write', 'straighten', str(tmp_path / 'w'), '--duration', '0.05')
+    assert result.returncode == 0, result.stderr
+    written = read_trace_bag(tmp_path / 'w')
+    assert (len(written), written.scenario) == (51, 'straighten')
+    again = run_cli('write', 'straighten', str(tmp_path / 'w'), '--duration', '0.05')
+    assert again.returncode == 2
+    assert 'exists already' in again.stderr

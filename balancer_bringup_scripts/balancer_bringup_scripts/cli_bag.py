@@ -14,9 +14,6 @@ from pathlib import Path
 
 from balancer_bringup_scripts.bag import bag_info, export_csv, read_trace_bag, write_trace_bag
 from balancer_bringup_scripts.metrics import compute_metrics, format_table
-from balancer_bringup_scripts.plots import plot_run
-from balancer_bringup_scripts.scenario import load_scenario
-from balancer_bringup_scripts.sim import simulate
 from balancer_plant.errors import BalancerError
 
 EPILOG = """\
@@ -52,6 +49,8 @@ def command_metrics(args: argparse.Namespace) -> int:
 
 def command_plot(args: argparse.Namespace) -> int:
     """``plot``: the run figure (angles, torque, stick diagram) of the bag as a PNG."""
+    from balancer_bringup_scripts.plots import plot_run  # noqa: PLC0415 (matplotlib is slow)
+
     bag = Path(args.bag)
     trace = read_trace_bag(bag)
     out = Path(args.out) if args.out else bag.parent
@@ -70,6 +69,10 @@ def command_export(args: argparse.Namespace) -> int:
 
 def command_write(args: argparse.Namespace) -> int:
     """``write``: simulate a scenario offline and save its trace as a bag."""
+    # Imported here: scipy and matplotlib take a second, and only plot and write need them.
+    from balancer_bringup_scripts.scenario import load_scenario  # noqa: PLC0415
+    from balancer_bringup_scripts.sim import simulate  # noqa: PLC0415
+
     scenario = load_scenario(args.scenario).with_overrides(duration=args.duration)
     trace = simulate(scenario)
     print(f'bag: {write_trace_bag(trace, Path(args.bag))} ({len(trace)} rows)')
