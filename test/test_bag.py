@@ -303,3 +303,9 @@ def test_cli_write_simulates_into_a_new_bag_and_refuses_an_existing_one(tmp_path
     again = run_cli('write', 'straighten', str(tmp_path / 'w'), '--duration', '0.05')
     assert again.returncode == 2
     assert 'exists already' in again.stderr
+
+
+def test_a_run_that_fell_at_once_makes_an_empty_but_valid_bag(tmp_path: Path) -> None:
+    original = Trace.allocate(0, scenario='drop', fall_time=0.0, fall_reason='the state is no '
+                              'longer finite')
+    assert_same_trace(read_trace_bag(write_trace_bag(original, tmp_path / 'empty')), original)

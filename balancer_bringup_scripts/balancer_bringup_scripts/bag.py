@@ -131,19 +131,13 @@ def write_trace_bag(trace: Trace, folder: Path) -> Path:
                                              else [])
                 for topic, msgtype in TOPIC_TYPES.items()}
             start = stamp_ns(float(trace.t[0])) if len(trace) else 0
-            writer.write(connections[RUN_INFO], start, serialize(store, RUN_INFO, data=info))
-            for topic, ns, message in row_messages(trace, store):
+            run_info = store.types[TOPIC_TYPES[RUN_INFO]](data=info)
+            for topic, ns, message in [(RUN_INFO, start, run_info), *row_messages(trace, store)]:
                 writer.write(connections[topic], ns,
                              store.serialize_cdr(message, TOPIC_TYPES[topic]))
     except (WriterError, OSError) as error:
         raise BagError(f'cannot write bag {folder}: {error}') from None
     return folder
-
-
-def serialize(store: Typestore, topic: str, **values: Any) -> bytes:
-    """CDR bytes of a message of ``topic``'s type built from field values."""
-    msgtype = TOPIC_TYPES[topic]
-    return bytes(store.serialize_cdr(store.types[msgtype](**values), msgtype))
 
 
 def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, object]]:
@@ -262,12 +256,12 @@ class TopicSamples:
 
     def held(self, name: str, at: npt.NDArray[np.int64]) -> FloatArray:
         """Column ``name`` at stamps ``at`` (zero-order hold; NaN before the first message)."""
+        if not self.stamps:
+            return np.full(len(at), np.nan)
         stamps = np.asarray(self.stamps, dtype=np.int64)
         order = np.argsort(stamps, kind='stable')
-        values = np.asarray(self.columns.get(name, []), dtype=np.float64)[order]
+        values = np.asarray(self.columns[name], dtype=np.float64)[order]
         index = np.searchsorted(stamps[order], at, side='right') - 1
-        if not len(values):
-            return np.full(len(at), np.nan)
         return np.where(index >= 0, values[np.clip(index, 0, None)], np.nan)
 
 
