@@ -27,7 +27,12 @@ from balancer_bringup_scripts.bag import (
     row_messages,
     write_trace_bag,
 )
-from balancer_bringup_scripts.bag_types import balancer_typestore, msg_folder
+from balancer_bringup_scripts.bag_types import (
+    MessageDefinitionError,
+    balancer_typestore,
+    msg_folder,
+    msg_folder_candidates,
+)
 from balancer_bringup_scripts.metrics import compute_metrics
 from balancer_bringup_scripts.scenario import load_scenario
 from balancer_bringup_scripts.sim import simulate
@@ -309,3 +314,21 @@ def test_a_run_that_fell_at_once_makes_an_empty_but_valid_bag(tmp_path: Path) ->
     original = Trace.allocate(0, scenario='drop', fall_time=0.0, fall_reason='the state is no '
                               'longer finite')
     assert_same_trace(read_trace_bag(write_trace_bag(original, tmp_path / 'empty')), original)
+
+
+def test_msg_files_are_found_on_the_ament_prefix_path_first(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    folder = tmp_path / 'share' / 'balancer_msgs' / 'msg'
+    folder.mkdir(parents=True)
+    (folder / 'HipCommand.msg').write_text('float64 value\n')
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path))
+    assert msg_folder() == folder
+    assert msg_folder_candidates()[-1] == Path(__file__).parents[1] / 'balancer_msgs' / 'msg'
+
+
+def test_no_msg_files_anywhere_names_the_places_searched(monkeypatch: pytest.MonkeyPatch,
+                                                         tmp_path: Path) -> None:
+    monkeypatch.setattr('balancer_bringup_scripts.bag_types.msg_folder_candidates',
+                        lambda: [tmp_path / 'nowhere'])
+    with pytest.raises(MessageDefinitionError, match='nowhere'):
+        msg_folder()
