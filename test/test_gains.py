@@ -9,6 +9,7 @@ import pytest
 from scipy.optimize import brentq
 
 from balancer_control.analysis import closed_loop_jacobian
+from balancer_control.controllers.angular_momentum import AngularMomentumController
 from balancer_control.controllers.base import Reference
 from balancer_control.gains import (
     AngularMomentumGains,
@@ -47,8 +48,8 @@ def test_closed_loop_of_eq12_has_all_poles_at_minus_p(q2d: float, pole: float) -
 @pytest.mark.parametrize('q2d', TARGETS)
 def test_eq13_is_the_characteristic_polynomial_for_any_gains(q2d: float) -> None:
     """Eq (13) with arbitrary (not pole-placed) gains equals det(lambda I - A) of the real loop."""
-    controller = make_controller('angular_momentum', MODEL)
-    controller.set_reference(Reference(q2d))
+    controller = AngularMomentumController(MODEL)
+    controller.set_reference(Reference(q2d))  # gains are kept until q2d changes
     controller.kp, controller.kd, controller.kdd, controller.ks = 3.0, -1.0, 0.4, -2.0
     jac = closed_loop_jacobian(MODEL, controller, Reference(q2d))
     coeffs = balance_coefficients(MODEL, q2d)

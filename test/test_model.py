@@ -53,13 +53,13 @@ def geometric_mass_matrix(p: RobotParameters, q: np.ndarray) -> np.ndarray:
     w2 = np.array([[1.0, 1.0]])
     mass = (p.m1 * jac1.T @ jac1 + p.m2 * jac2.T @ jac2 + p.I1 * w1.T @ w1 + p.I2 * w2.T @ w2)
     mass[1, 1] += p.hip_inertia
-    return mass
+    return np.asarray(mass, dtype=float)
 
 
 def potential(p: RobotParameters, q: np.ndarray) -> float:
     """Gravitational potential from the CoM heights."""
     com1, com2 = link_points(p, q)
-    return p.g * (p.m1 * com1[1] + p.m2 * com2[1])
+    return float(p.g * (p.m1 * com1[1] + p.m2 * com2[1]))
 
 
 @pytest.mark.parametrize('model', [MODEL, ROTOR_MODEL, RobotModel(TABLE1_CONTROLLER)])
@@ -193,7 +193,7 @@ def test_neutral_balance_has_no_balanced_q1() -> None:
 ])
 def test_bad_parameters_are_refused(field: str, value: object, message: str) -> None:
     with pytest.raises(ParameterError, match=message):
-        RobotParameters(**{**TABLE1_SIMULATOR.as_dict(), field: value})
+        RobotParameters(**{**TABLE1_SIMULATOR.as_dict(), field: value})  # type: ignore[arg-type]
 
 
 def test_parameters_from_mapping_name_unknown_and_missing_fields() -> None:

@@ -135,7 +135,7 @@ def test_load_scenario_errors_name_the_file(tmp_path: Path) -> None:
         load_scenario('no_such_scenario')
     broken = tmp_path / 'broken.yaml'
     broken.write_text('duration: [1, 2\n', encoding='utf-8')
-    with pytest.raises(ScenarioError, match='broken.yaml: not valid YAML'):
+    with pytest.raises(ScenarioError, match=r'broken\.yaml: not valid YAML'):
         load_scenario(str(broken))
     bad = tmp_path / 'bad.yaml'
     bad.write_text(yaml.safe_dump(with_changes(duration=0)), encoding='utf-8')
@@ -160,4 +160,4 @@ def test_overrides_are_checked() -> None:
     for bad in ({'pole': -1.0}, {'pole': math.nan}, {'controller': 'nope'},
                 {'duration': 0.0}):
         with pytest.raises(BalancerError):
-            scenario.with_overrides(**bad)  # type: ignore[arg-type]
+            scenario.with_overrides(**bad)
