@@ -1,0 +1,141 @@
+"""The robot driven through the actuator of Sect. 7.2 v: PI velocity servo, DC motor, gearbox.
+
+State: the joints (q, q'), the motor current i and the servo's integrator z. The motor's
+electrical time constant L/R (56 us) is far below any mechanical one, so each substep of
+length h = Ts / substeps is split: the voltage V (servo output) and motor speed are held, the
+current is advanced EXACTLY (exponential solution of eq 27), and the joints take one RK4 step
+with the resulting mean gearbox torque held. z integrates the velocity error exactly over the
+joint motion of the substep. The splitting error is O(h) with a tiny constant: see
+docs/imperfections.md for the measured agreement with a 10x finer step and the energy balance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from balancer_plant.model import JointState, RobotModel, RobotParameters
+from balancer_plant.motor import ActuatorParameters, PiVelocityServo, current_step
+from balancer_plant.plant import rk4_step
+from balancer_plant.plant_stage import PeriodRecord
+
+
+def with_rotor_inertia(parameters: RobotParameters, actuator: ActuatorParameters
+                       ) -> RobotParameters:
+    """The robot with the rotor inertia times ratio^2 added at the hip (Sect. 7.2 v)."""
+    return replace(parameters, hip_inertia=parameters.hip_inertia + actuator.reflected_inertia)
+
+
+@dataclass
+class EnergyLedger:
+    """Energies (J) accumulated since the plant was built, term by term, for a power balance."""
+
+    inductance: float
+    """L of the motor (H)."""
+    initial_current: float
+    """Motor current when the ledger was opened (A)."""
+    current: float
+    """Motor current now (A)."""
+    electrical: float = 0.0
+    """Integral of V i: energy delivered by the supply."""
+    copper: float = 0.0
+    """Integral of R i^2."""
+    back_emf: float = 0.0
+    """Integral of K_e phi' i: electrical power turned into mechanical."""
+    motor_shaft: float = 0.0
+    """Work of the motor torque K_t i on the rotor."""
+    joint: float = 0.0
+    """Work of the gearbox torque on the hip joint."""
+
+    @property
+    def magnetic(self) -> float:
+        """Change of the energy stored in the inductance, L (i^2 - i0^2) / 2."""
+        return 0.5 * self.inductance * (self.current ** 2 - self.initial_current ** 2)
+
+    @property
+    def conversion(self) -> float:
+        """Back-EMF energy minus motor-shaft work: K_e != K_t on the data sheet, plus splitting."""
+        return self.back_emf - self.motor_shaft
+
+    @property
+    def gearbox_loss(self) -> float:
+        """Motor-shaft work that did not reach the joint (never negative)."""
+        return self.motor_shaft - self.joint
+
+
+class ServoPlant:
+    """The plant of Fig. 7 with the actuator: a hip velocity command in, the joints out."""
+
+    def __init__(self, parameters: RobotParameters, actuator: ActuatorParameters,
+                 state: JointState) -> None:
+        self.actuator = actuator
+        self.model = RobotModel(with_rotor_inertia(parameters, actuator))
+        self.state = state
+        self.servo = PiVelocityServo(actuator.servo)
+        self.current = 0.0
+        self._hold(state)
+        self.ledger = EnergyLedger(inductance=actuator.motor.inductance,
+                                   initial_current=self.current, current=self.current)
+
+    def _hold(self, state: JointState) -> None:
+        """Preset current and integrator so the servo holds the hip still at t = 0 (q2'' = 0)."""
+        motor, gearbox = self.actuator.motor, self.actuator.gearbox
+        speed = gearbox.ratio * state.q2_dot
+        joint_torque = self.model.hip_torque_for_acceleration(state, 0.0)
+        motor_torque = gearbox.motor_torque(joint_torque, speed)
+        self.current = motor_torque / motor.torque_constant
+        self.servo.preset(motor.resistance * self.current + motor.back_emf_constant * speed)
+
+    def hold_command(self) -> float:
+        """The velocity command that keeps the hip as it is: its present velocity."""
+        return self.state.q2_dot
+
+    def advance(self, velocity_command: float, period: float) -> PeriodRecord:
+        """Integrate over one period (s) with the hip velocity command (rad/s) held."""
+        motor = self.actuator.motor
+        gearbox = self.actuator.gearbox
+        gains = self.actuator.servo
+        ratio = gearbox.ratio
+        kt = motor.torque_constant
+        servo = self.servo
+        ledger = self.ledger
+        model = self.model
+        substeps = self.actuator.substeps
+        h = period / substeps
+        state = self.state
+        current = self.current
+        start_current = current
+        torque_sum = voltage_sum = 0.0
+        saturated = False
+        for _ in range(substeps):
+            error = velocity_command - state.q2_dot
+            voltage, clipped, integrating = servo.output(error)
+            saturated = saturated or clipped
+            speed = ratio * state.q2_dot
+            # Predicted hip acceleration: V and phi' vary linearly over the substep.
+            _, alpha = model.forward_dynamics(state, gearbox.joint_torque(kt * current, speed))
+            rate = 0.0
+            if not clipped:
+                end = voltage + h * (gains.ki * error - gains.kp * alpha)
+                end = max(-gains.voltage_limit, min(gains.voltage_limit, end))
+                rate = (end - voltage) / h
+            step = current_step(motor, current, voltage, speed, h, voltage_rate=rate,
+                                motor_acceleration=ratio * alpha)
+            motor_torque = kt * step.mean
+            joint_torque = gearbox.joint_torque(motor_torque, speed + 0.5 * h * ratio * alpha)
+            new_state = rk4_step(model, state, joint_torque, h)
+            travel = new_state.q2 - state.q2
+            if integrating:
+                servo.integral += velocity_command * h - travel
+            ledger.electrical += step.supply_energy
+            ledger.copper += step.copper_energy
+            ledger.back_emf += step.back_emf_energy
+            ledger.motor_shaft += motor_torque * ratio * travel
+            ledger.joint += joint_torque * travel
+            torque_sum += joint_torque
+            voltage_sum += voltage + 0.5 * h * rate
+            current = step.end
+            state = new_state
+        self.state = state
+        self.current = ledger.current = current
+        return PeriodRecord(hip_torque=torque_sum / substeps, voltage=voltage_sum / substeps,
+                            current=start_current, saturated=saturated)

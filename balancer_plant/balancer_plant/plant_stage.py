@@ -1,0 +1,99 @@
+"""Stage (a) of the loop: the plant, one control period at a time, with the delay of Sect. 7.2 i.
+
+Timing (Ts = control period, t_k = k Ts): the sensors sample the plant at t_k and the controller
+computes command u_k from those samples. Without delay, u_k drives the plant over
+[t_k, t_{k+1}) (the perfect case of Sect. 7.1). With delay, u_k takes effect at t_{k+1} and is
+held over [t_{k+1}, t_{k+2}); over [t_0, t_1) the plant gets its hold command (the torque, or
+the hip velocity, that keeps the hip as it was at t_0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+from balancer_plant.model import JointState, RobotModel
+from balancer_plant.plant import TorquePlant
+
+
+@dataclass(frozen=True)
+class PeriodRecord:
+    """What the plant did over one period [t_k, t_{k+1}), for the trace."""
+
+    hip_torque: float
+    """Mean torque applied at the hip joint (N m)."""
+    voltage: float = 0.0
+    """Mean motor voltage (V); zero without a motor."""
+    current: float = 0.0
+    """Motor current at t_k (A); zero without a motor."""
+    saturated: bool = False
+    """Whether the servo voltage was at its limit at any time in the period."""
+
+
+class DrivenPlant(Protocol):
+    """A plant that takes one command per period: a hip torque, or a hip velocity for a servo."""
+
+    @property
+    def model(self) -> RobotModel:
+        """The true rigid-body model (with any actuator inertia)."""
+
+    @property
+    def state(self) -> JointState:
+        """The true joint state now."""
+
+    def hold_command(self) -> float:
+        """The command that keeps the hip as it is now (used before the first delayed one)."""
+
+    def advance(self, command: float, period: float) -> PeriodRecord:
+        """Integrate one period (s) with the command held."""
+
+
+class TorqueSource:
+    """The robot driven by an ideal torque source (Sect. 7.1): the command is the hip torque."""
+
+    def __init__(self, model: RobotModel, state: JointState, substeps: int = 1) -> None:
+        self.plant = TorquePlant(model, state, substeps)
+
+    @property
+    def model(self) -> RobotModel:
+        """The rigid-body model being integrated."""
+        return self.plant.model
+
+    @property
+    def state(self) -> JointState:
+        """The true joint state now."""
+        return self.plant.state
+
+    def hold_command(self) -> float:
+        """The hip torque that gives q2'' = 0 in the present state."""
+        return self.plant.model.hip_torque_for_acceleration(self.plant.state, 0.0)
+
+    def advance(self, command: float, period: float) -> PeriodRecord:
+        """RK4 over one period with the torque (N m) held."""
+        self.plant.advance(command, period)
+        return PeriodRecord(hip_torque=command)
+
+
+class PlantStage:
+    """A driven plant behind an optional one-period computation delay (Sect. 7.2 i)."""
+
+    def __init__(self, plant: DrivenPlant, *, delay: bool = False) -> None:
+        self.plant = plant
+        self.delay = delay
+        self._pending = plant.hold_command() if delay else 0.0
+
+    @property
+    def model(self) -> RobotModel:
+        """The true rigid-body model."""
+        return self.plant.model
+
+    @property
+    def state(self) -> JointState:
+        """The true joint state at the present sample instant."""
+        return self.plant.state
+
+    def advance(self, command: float, period: float) -> PeriodRecord:
+        """Apply the command computed now (or, with delay, the previous one) for one period."""
+        if self.delay:
+            command, self._pending = self._pending, command
+        return self.plant.advance(command, period)
