@@ -16,11 +16,13 @@ from typing import Any
 import yaml
 
 from balancer_bringup_scripts.fields import ScenarioError, Section
+from balancer_bringup_scripts.imperfections import Imperfections, parse_imperfections
 from balancer_bringup_scripts.profile import KINDS, CommandProfile, Segment
 from balancer_control.registry import controller_class
 from balancer_plant.errors import BalancerError
 from balancer_plant.model import (
     PARAMETER_SETS,
+    TABLE1_CONTROLLER,
     JointState,
     RobotModel,
     RobotParameters,
@@ -55,6 +57,8 @@ class Scenario:
     """A controller parameter and the values to run the scenario with, one run each (Fig. 6)."""
     source: str = ''
     extra: dict[str, Any] = field(default_factory=dict)
+    imperfections: Imperfections = field(default_factory=Imperfections)
+    """Sects. 7.2 i, iii-v and 7.3 (model error, 7.2 ii, is ``controller_model``)."""
 
     def with_overrides(self, *, controller: str | None = None, pole: float | None = None,
                        duration: float | None = None) -> Scenario:
@@ -75,6 +79,24 @@ class Scenario:
                 raise ScenarioError(f'--duration must be a positive number of seconds, '
                                     f'got {duration}')
             changed = replace(changed, duration=duration)
+        return changed
+
+    def with_imperfections(self, *, imperfect: bool = False,
+                           passive_bias: float | None = None) -> Scenario:
+        """A copy with --imperfect (all of Sect. 7.2) and/or --bias-deg (Sect. 7.3) applied.
+
+        ``imperfect`` also gives the controller Table 1's estimated model unless the scenario
+        already gives it a model of its own; ``passive_bias`` (rad) biases the q1 encoder.
+        """
+        changed = self
+        if imperfect:
+            model = self.controller_model
+            changed = replace(changed, imperfections=Imperfections.sect_7_2(),
+                              controller_model=TABLE1_CONTROLLER if model == self.robot
+                              else model)
+        if passive_bias is not None:
+            changed = replace(changed, imperfections=changed.imperfections.with_passive_bias(
+                passive_bias))
         return changed
 
 
@@ -251,14 +273,14 @@ def parse_scenario(data: Any, *, default_name: str = 'scenario', source: str = '
         tracking = (start, end)
     metrics.finish()
     sweep = parse_sweep(top.section('sweep'), controller, params) if top.has('sweep') else None
-    extra = {'imperfections': top.raw('imperfections', {})}
+    imperfections = parse_imperfections(top.raw('imperfections', {}), period)
     top.finish()
     return Scenario(name=name, description=description, duration=duration,
                     control_period=period, robot=robot, controller=controller,
                     controller_model=controller_model, controller_params=params,
                     initial_state=state, command=command, step_segment=step_index,
                     tracking_window=tracking, substeps=int(substeps_value), sweep=sweep,
-                    source=source, extra=extra)
+                    source=source, imperfections=imperfections)
 
 
 def parse_sweep(section: Section, controller: str, params: dict[str, float]
