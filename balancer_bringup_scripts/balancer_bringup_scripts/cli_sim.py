@@ -41,6 +41,7 @@ examples:
   balancer-sim run my_robot.yaml --pole 5 --duration 10
   balancer-sim compare straighten --controllers angular_momentum,angular_momentum_2012
   balancer-sim gains --q2d -90deg --pole 7
+  balancer-sim run crouch --imperfect --bias-deg 1   # Fig. 12
 
 Angles on the command line are in rad, or in degrees with a 'deg' suffix (-90deg).
 The scenario file format is described in docs/scenarios.md.
@@ -116,10 +117,21 @@ def write_json(path: Path, metrics: list[tuple[str, RunMetrics]], key: str,
     path.write_text(json.dumps(payload, indent=2) + '\n', encoding='utf-8')
 
 
+def with_imperfections(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """Apply --imperfect (all of Sect. 7.2) and --bias-deg (Sect. 7.3) to a scenario."""
+    bias = None
+    if args.bias_deg is not None:
+        bias = angle_value(f'{args.bias_deg} deg', '--bias-deg')
+    try:
+        return scenario.with_imperfections(imperfect=args.imperfect, passive_bias=bias)
+    except BalancerError as error:
+        raise ScenarioError(f'--bias-deg: {error}') from None
+
+
 def command_run(args: argparse.Namespace) -> int:
     """``run``: one scenario (or its sweep), metrics table, plot, optional JSON."""
-    scenario = load_scenario(args.scenario).with_overrides(
-        controller=args.controller, pole=args.pole, duration=args.duration)
+    scenario = with_imperfections(load_scenario(args.scenario).with_overrides(
+        controller=args.controller, pole=args.pole, duration=args.duration), args)
     if scenario.sweep is not None and args.pole is None:
         parameter, values = scenario.sweep
         runs = [(f'{parameter}={value:g}', replace(scenario, controller_params=dict(
@@ -135,7 +147,8 @@ def command_compare(args: argparse.Namespace) -> int:
     names = [name.strip() for name in args.controllers.split(',') if name.strip()]
     if not names:
         raise ScenarioError('--controllers: give at least one controller name')
-    base = load_scenario(args.scenario).with_overrides(duration=args.duration)
+    base = with_imperfections(load_scenario(args.scenario).with_overrides(
+        duration=args.duration), args)
     runs = [(name, base.with_overrides(controller=name, pole=args.pole)) for name in names]
     return report(run_labelled(runs, args.quiet), args, f'{base.name}_compare', key='controller')
 
@@ -204,6 +217,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument('--out', metavar='DIR', help='folder for the plot (default out/NAME)')
         p.add_argument('--json', metavar='FILE', help='also write the metrics as JSON')
         p.add_argument('--quiet', action='store_true', help='no progress line on stderr')
+        p.add_argument('--imperfect', action='store_true',
+                       help='all imperfections of Sect. 7.2: delay, Table 1 estimated model, '
+                            'encoders, observer, DC motor + servo (docs/imperfections.md)')
+        p.add_argument('--bias-deg', type=float, metavar='B',
+                       help='bias of B degrees on the passive-joint encoder (Sect. 7.3); '
+                            'alone, everything else stays perfect (Fig. 14)')
 
     run = sub.add_parser('run', help='run a scenario, print metrics, write the plot',
                          description='Run a shipped scenario (see `list`) or a scenario file. '
