@@ -11,7 +11,7 @@ average, a zero-reference error that calibration removes; the bias models what r
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from balancer_plant.checks import check_number
 from balancer_plant.errors import ParameterError
@@ -27,8 +27,8 @@ class Encoder:
     """Encoder-shaft revolutions per joint revolution (66 for the hip motor's encoder)."""
     bias: float = 0.0
     """Zero-reference error (rad at the joint): the encoder reads the true angle plus this."""
-    name: str = 'encoder'
-    """Used in error messages, e.g. 'encoders.q1'."""
+    name: str = field(default='encoder', compare=False)
+    """Used in error messages, e.g. 'encoders.q1'; not part of equality."""
 
     def __post_init__(self) -> None:
         if self.counts_per_rev is not None:
