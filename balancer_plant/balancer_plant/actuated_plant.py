@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from balancer_plant.errors import ParameterError
 from balancer_plant.model import JointState, RobotModel, RobotParameters
 from balancer_plant.motor import ActuatorParameters, PiVelocityServo, current_step
 from balancer_plant.plant import rk4_step
@@ -91,6 +92,8 @@ class ServoPlant:
 
     def advance(self, velocity_command: float, period: float) -> PeriodRecord:
         """Integrate over one period (s) with the hip velocity command (rad/s) held."""
+        if not period > 0.0:
+            raise ParameterError(f'plant time step must be positive, got {period} s')
         motor = self.actuator.motor
         gearbox = self.actuator.gearbox
         gains = self.actuator.servo

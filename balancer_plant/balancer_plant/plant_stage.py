@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+from balancer_plant.errors import ParameterError
 from balancer_plant.model import JointState, RobotModel
 from balancer_plant.plant import TorquePlant
 
@@ -94,6 +95,8 @@ class PlantStage:
 
     def advance(self, command: float, period: float) -> PeriodRecord:
         """Apply the command computed now (or, with delay, the previous one) for one period."""
+        if not period > 0.0:
+            raise ParameterError(f'plant time step must be positive, got {period} s')
         if self.delay:
             command, self._pending = self._pending, command
         return self.plant.advance(command, period)
