@@ -161,7 +161,8 @@ def _actuator(section: Section) -> ActuatorParameters:
                                      'speed_constant_rpm_per_v', 'rotor_inertia')))
     gear_section = section.section('gearbox')
     gearbox = _built(section.where, GearboxParameters,
-                     **_numbers(gear_section, paper.gearbox, ('ratio', 'efficiency')))
+                     **_numbers(gear_section, paper.gearbox,
+                                 ('ratio', 'efficiency', 'creep_speed')))
     servo_section = section.section('servo')
     servo = _built(section.where, ServoParameters,
                    **_numbers(servo_section, paper.servo, ('kp', 'ki', 'voltage_limit')))
