@@ -25,7 +25,8 @@ $(STAMP): requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) \
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/balancer-sim run straighten --out $(OUT)/straighten --json $(OUT)/straighten/metrics.json
+	rm -rf $(OUT)/straighten/bag
+	$(BIN)/balancer-sim run straighten --out $(OUT)/straighten --json $(OUT)/straighten/metrics.json --bag $(OUT)/straighten/bag
 
 test: $(STAMP)
 	$(NETNS) 'ip link set lo up; $(LOOPBACK_ENV) $(BIN)/pytest'

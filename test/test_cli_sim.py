@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from balancer_bringup_scripts.bag import read_trace_bag
 from balancer_bringup_scripts.metrics import compute_metrics
 from balancer_bringup_scripts.scenario import load_scenario
 from balancer_bringup_scripts.sim import simulate
@@ -35,6 +36,17 @@ def test_run_writes_table_plot_and_json_equal_to_the_library(tmp_path: Path) -> 
     assert set(data) >= JSON_KEYS
     expected = compute_metrics(simulate(load_scenario('straighten'))).as_dict()
     assert data == pytest.approx(expected)
+
+
+def test_run_writes_a_bag_with_the_same_metrics(tmp_path: Path) -> None:
+    result = balancer_sim('run', 'straighten', '--duration', '2', '--bag', 'b', '--json', 'm.json',
+                          cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    from_bag = compute_metrics(read_trace_bag(tmp_path / 'b')).as_dict()
+    assert from_bag == pytest.approx(json.loads((tmp_path / 'm.json').read_text()))
+    again = balancer_sim('run', 'straighten', '--bag', 'b', cwd=tmp_path)
+    assert again.returncode == 2
+    assert 'exists already' in again.stderr
 
 
 def test_run_overrides_controller_pole_and_duration(tmp_path: Path) -> None:

@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from balancer_bringup_scripts.bag import bag_info, export_csv, read_trace_bag, write_trace_bag
+from balancer_bringup_scripts.cli_common import run_handler
 from balancer_bringup_scripts.metrics import compute_metrics, format_table
 from balancer_plant.errors import BalancerError
 
@@ -128,15 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, turn bad input into ``error: ...`` and exit code 2."""
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
-    try:
-        code: int = args.handler(args)
-    except BalancerError as error:
-        print(f'error: {error}', file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print('interrupted', file=sys.stderr)
-        return 130
-    return code
+    return run_handler(args)
 
 
 if __name__ == '__main__':

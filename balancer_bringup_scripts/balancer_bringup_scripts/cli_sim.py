@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
+from balancer_bringup_scripts.bag import write_trace_bag
+from balancer_bringup_scripts.cli_common import run_handler
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
 from balancer_bringup_scripts.plots import plot_overlay, plot_run
@@ -28,7 +30,7 @@ from balancer_bringup_scripts.trace import Trace
 from balancer_control.analysis import closed_loop_poles
 from balancer_control.controllers.base import Reference
 from balancer_control.gains import balance_coefficients
-from balancer_control.registry import CONTROLLERS, make_controller
+from balancer_control.registry import CONTROLLERS, controller_class, make_controller
 from balancer_plant.errors import BalancerError
 from balancer_plant.model import JointState, RobotModel
 
@@ -36,6 +38,7 @@ EPILOG = """\
 examples:
   balancer-sim list
   balancer-sim run straighten            # Fig. 3: metrics table, out/straighten/straighten.png
+  balancer-sim run straighten --bag out/straighten/bag   # ... and a rosbag2 MCAP bag
   balancer-sim run crouch --controller angular_momentum_2012 --json crouch.json
   balancer-sim run poles                       # Fig. 6: one run per pole, overlay plot
   balancer-sim run my_robot.yaml --pole 5 --duration 10
@@ -99,11 +102,27 @@ def report(traces: list[tuple[str, Trace]], args: argparse.Namespace, name: str,
     if args.json:
         write_json(Path(args.json), metrics, key, single=len(traces) == 1)
         print(f'metrics: {args.json}')
+    if args.bag:
+        for folder, (_, trace) in zip(bag_folders(args, traces), traces, strict=True):
+            write_trace_bag(trace, folder)
+            print(f'bag: {folder}')
     for label, trace in traces:
         if trace.fell:
             print(f'FELL [{label}] at t = {trace.fall_time:.3f} s: {trace.fall_reason}',
                   file=sys.stderr)
     return 1 if any(trace.fell for _, trace in traces) else 0
+
+
+def bag_folders(args: argparse.Namespace, runs: Sequence[tuple[str, object]]) -> list[Path]:
+    """Where --bag puts each run's bag: the folder itself, or one sub-folder per label."""
+    if not args.bag:
+        return []
+    root = Path(args.bag)
+    folders = [root] if len(runs) == 1 else [root / label for label, _ in runs]
+    for folder in folders:
+        if folder.exists():
+            raise ScenarioError(f'--bag: {folder} exists already; choose a new folder')
+    return folders
 
 
 def write_json(path: Path, metrics: list[tuple[str, RunMetrics]], key: str,
@@ -138,6 +157,7 @@ def command_run(args: argparse.Namespace) -> int:
             scenario.controller_params, **{parameter: value}))) for value in values]
     else:
         runs = [(scenario.controller, scenario)]
+    bag_folders(args, runs)  # refuse an existing bag folder before the run, not after
     return report(run_labelled(runs, args.quiet), args, scenario.name, key=scenario.sweep[0]
                   if scenario.sweep and args.pole is None else 'controller')
 
@@ -149,7 +169,15 @@ def command_compare(args: argparse.Namespace) -> int:
         raise ScenarioError('--controllers: give at least one controller name')
     base = with_imperfections(load_scenario(args.scenario).with_overrides(
         duration=args.duration), args)
-    runs = [(name, base.with_overrides(controller=name, pole=args.pole)) for name in names]
+    runs = []
+    for name in names:
+        takes_pole = any(spec.name == 'pole' for spec in controller_class(name).parameters)
+        if args.pole is not None and not takes_pole:
+            print(f'note: {name} has no pole parameter; --pole does not apply to it',
+                  file=sys.stderr)
+        runs.append((name, base.with_overrides(controller=name,
+                                               pole=args.pole if takes_pole else None)))
+    bag_folders(args, runs)
     return report(run_labelled(runs, args.quiet), args, f'{base.name}_compare', key='controller')
 
 
@@ -216,6 +244,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help='override the controller\'s pole parameter (poles at -P, 1/s)')
         p.add_argument('--out', metavar='DIR', help='folder for the plot (default out/NAME)')
         p.add_argument('--json', metavar='FILE', help='also write the metrics as JSON')
+        p.add_argument('--bag', metavar='DIR',
+                       help='also write the run as a rosbag2 MCAP bag (a new folder; one '
+                            'sub-folder per run for sweeps and comparisons)')
         p.add_argument('--quiet', action='store_true', help='no progress line on stderr')
         p.add_argument('--imperfect', action='store_true',
                        help='all imperfections of Sect. 7.2: delay, Table 1 estimated model, '
@@ -273,15 +304,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: parse, run, turn bad input into ``error: ...`` and exit code 2."""
     parser = build_parser()
     args = parser.parse_args(join_negative_angles(sys.argv[1:] if argv is None else argv))
-    try:
-        code: int = args.handler(args)
-    except BalancerError as error:
-        print(f'error: {error}', file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print('interrupted', file=sys.stderr)
-        return 130
-    return code
+    return run_handler(args)
 
 
 if __name__ == '__main__':

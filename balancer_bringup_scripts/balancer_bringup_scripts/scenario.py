@@ -65,11 +65,10 @@ class Scenario:
         """A copy with command-line overrides applied and checked."""
         changed = self
         if controller is not None and controller != self.controller:
-            cls = controller_class(controller)
-            kept = {k: v for k, v in self.controller_params.items()
-                    if k in {spec.name for spec in cls.parameters}}
+            # The file's gains belong to the file's controller: another one starts from its own
+            # defaults (a pole of 7 is not a good Berkemeier-Fearing pole).
             changed = replace(changed, controller=controller,
-                              controller_params=cls.resolve_parameters(kept))
+                              controller_params=controller_class(controller).resolve_parameters({}))
         if pole is not None:
             params = dict(changed.controller_params, pole=pole)
             cls = controller_class(changed.controller)

@@ -81,6 +81,7 @@ def build_stages(scenario: Scenario) -> tuple[PlantStage, SensorStage, ControlSt
     controller_model = RobotModel(scenario.controller_model)
     controller = make_controller(scenario.controller, controller_model,
                                  scenario.controller_params)
+    controller.period = period
     path = ActuatorPath(controller_model, period) if imperfect.actuator is not None else None
     return (PlantStage(plant, delay=imperfect.delay),
             SensorStage(imperfect.encoders, imperfect.observer_rho, period),
