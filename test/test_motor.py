@@ -187,3 +187,15 @@ def test_integration_agrees_with_a_ten_times_finer_step() -> None:
     assert np.max(np.abs(coarse.voltage)) > 10.0
     difference = max(np.max(np.abs(coarse.q1 - fine.q1)), np.max(np.abs(coarse.q2 - fine.q2)))
     assert math.degrees(difference) < 0.05
+
+
+def test_anti_windup_keeps_the_integrator_at_the_limit_while_saturated() -> None:
+    """Clamping: 50 ms of an unreachable command winds z up only to what the limit needs."""
+    actuator = ActuatorParameters()
+    plant = ServoPlant(TABLE1_SIMULATOR, actuator, crouched())
+    saturated = []
+    for _ in range(50):
+        saturated.append(plant.advance(50.0, 0.001).saturated)
+    assert all(saturated[1:])
+    limit = actuator.servo.voltage_limit / actuator.servo.ki
+    assert plant.servo.integral < limit  # without clamping: about 50 rad/s x 0.05 s = 2.5 rad

@@ -2,11 +2,11 @@
 
 State: the joints (q, q'), the motor current i and the servo's integrator z. The motor's
 electrical time constant L/R (56 us) is far below any mechanical one, so each substep of
-length h = Ts / substeps is split: the voltage V (servo output) and motor speed are held, the
-current is advanced EXACTLY (exponential solution of eq 27), and the joints take one RK4 step
-with the resulting mean gearbox torque held. z integrates the velocity error exactly over the
-joint motion of the substep. The splitting error is O(h) with a tiny constant: see
-docs/imperfections.md for the measured agreement with a 10x finer step and the energy balance.
+length h = Ts / substeps is split: the servo voltage V and the motor speed are taken linear in
+time (rates from the hip acceleration predicted at the substep's start), the current is
+advanced EXACTLY for them (eq 27), and the joints take one RK4 step with the mean gearbox
+torque held; z integrates the velocity error exactly over the substep's joint motion. See
+docs/imperfections.md for the agreement with finer steps and the energy balance.
 """
 
 from __future__ import annotations
@@ -51,11 +51,6 @@ class EnergyLedger:
     def magnetic(self) -> float:
         """Change of the energy stored in the inductance, L (i^2 - i0^2) / 2."""
         return 0.5 * self.inductance * (self.current ** 2 - self.initial_current ** 2)
-
-    @property
-    def conversion(self) -> float:
-        """Back-EMF energy minus motor-shaft work: K_e != K_t on the data sheet, plus splitting."""
-        return self.back_emf - self.motor_shaft
 
     @property
     def gearbox_loss(self) -> float:
