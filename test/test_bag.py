@@ -132,7 +132,10 @@ def test_mcap_reader_decodes_custom_types_from_the_embedded_schemas(bag: Path,
     np.testing.assert_array_equal([m.q1_target for m in values[CONTROLLER_STATE]], trace.q1_ref)
     np.testing.assert_array_equal([m.sim_time for m in values[PLANT_STATUS]], trace.t)
     np.testing.assert_array_equal([m.position[1] for m in values[JOINT_STATES]], trace.q2)
-    np.testing.assert_array_equal([m.effort[1] for m in values[JOINT_STATES]], trace.hip_torque)
+    np.testing.assert_array_equal([m.effort[1] for m in values[JOINT_STATES]],
+                                  [0.0, *trace.hip_torque[:-1]])  # applied up to the stamp
+    np.testing.assert_array_equal([m.hip_torque for m in values[PLANT_STATUS]], trace.hip_torque)
+    np.testing.assert_array_equal([m.q1_reference for m in values[PLANT_STATUS]], trace.q1_ref)
     assert json.loads(values[RUN_INFO][0].data)['scenario'] == trace.scenario
 
 

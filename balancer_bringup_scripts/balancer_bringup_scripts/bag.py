@@ -82,18 +82,21 @@ class JointColumns:
 
 
 JOINT_TOPICS: dict[str, JointColumns] = {
-    JOINT_STATES: JointColumns(JOINT_NAMES, ('q1', 'q2'), ('q1_dot', 'q2_dot'), ('', 'hip_torque')),
+    JOINT_STATES: JointColumns(JOINT_NAMES, ('q1', 'q2'), ('q1_dot', 'q2_dot')),
     JOINT_STATES_MEASURED: JointColumns(JOINT_NAMES, ('q1_measured', 'q2_measured')),
     JOINT_STATES_ESTIMATED: JointColumns(JOINT_NAMES, ('q1_measured', 'q2_measured'),
                                          ('q1_dot_estimated', 'q2_dot_estimated')),
     JOINT_STATES_REFERENCE: JointColumns(JOINT_NAMES[1:], ('q2_ref',), ('q2_ref_dot',)),
 }
-"""The JointState topics; the reference carries only the hip: q2d and its rate."""
+"""The JointState topics; the reference carries only the hip: q2d and its rate. The effort of
+/joint_states (the hip torque applied over the period that ended at the stamp) is written but not
+read back: the torque over [t_k, t_k+1) is known only after the step, from /plant_status."""
 
 SCALAR_TOPICS: dict[str, tuple[tuple[str, str], ...]] = {
-    CONTROLLER_STATE: (('torque', 'torque'), ('q1_target', 'q1_ref'), ('q2_target', 'q2_ref')),
+    CONTROLLER_STATE: (('torque', 'torque'), ('q2_target', 'q2_ref')),
     PLANT_STATUS: (('sim_time', 't'), ('motor_voltage', 'voltage'), ('motor_current', 'current'),
-                   ('servo_saturated', 'saturated')),
+                   ('servo_saturated', 'saturated'), ('hip_torque', 'hip_torque'),
+                   ('q1_reference', 'q1_ref')),
 }
 """(message field, column) of the balancer_msgs topics a trace is rebuilt from."""
 
@@ -146,6 +149,7 @@ def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, obj
         'std_msgs/msg/Header']
     make: dict[str, Any] = {topic: store.types[msgtype] for topic, msgtype in TOPIC_TYPES.items()}
     rows = {name: getattr(trace, name).tolist() for name, _, _ in SERIES}
+    applied = [0.0, *rows['hip_torque'][:-1]]
     for k in range(len(trace)):
         t = rows['t'][k]
         ns = stamp_ns(t)
@@ -155,6 +159,8 @@ def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, obj
         for topic, columns in JOINT_TOPICS.items():
             arrays = {name: np.array([rows[c][k] if c else 0.0 for c in cols], dtype=np.float64)
                       for name, cols in columns.fields()}
+            if topic == JOINT_STATES:
+                arrays['effort'] = np.array([0.0, applied[k]], dtype=np.float64)
             yield topic, ns, make[topic](header=header, name=list(columns.joints), **arrays)
         yield BALANCE_SETPOINT, ns, make[BALANCE_SETPOINT](header=header, q2=rows['q2_ref'][k])
         yield HIP_COMMAND, ns, make[HIP_COMMAND](
@@ -167,7 +173,8 @@ def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, obj
         yield PLANT_STATUS, ns, make[PLANT_STATUS](
             header=header, sim_time=t, step=k, motor_voltage=rows['voltage'][k],
             motor_current=rows['current'][k], servo_saturated=rows['saturated'][k] > 0.5,
-            fallen=False, fall_reason='')
+            fallen=False, fall_reason='', hip_torque=rows['hip_torque'][k],
+            q1_reference=rows['q1_ref'][k], late_commands=0, missing_commands=0, fault='')
 
 
 def stamp_ns(t: float) -> int:

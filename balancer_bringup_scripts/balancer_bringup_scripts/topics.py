@@ -10,7 +10,8 @@ JOINT_NAMES = ('foot', 'hip')
 """Joint names in sensor_msgs/JointState: 'foot' is the passive joint q1, 'hip' the actuated q2."""
 
 JOINT_STATES = '/joint_states'
-"""sensor_msgs/JointState: the true state; effort = [0, applied hip torque] (rad, rad/s, N m)."""
+"""sensor_msgs/JointState: the true state at the stamp; effort = [0, hip torque applied over the
+period that ended there] (rad, rad/s, N m)."""
 JOINT_STATES_MEASURED = '/joint_states/measured'
 """sensor_msgs/JointState: encoder readings, positions only (rad)."""
 JOINT_STATES_ESTIMATED = '/joint_states/estimated'
@@ -18,7 +19,11 @@ JOINT_STATES_ESTIMATED = '/joint_states/estimated'
 JOINT_STATES_REFERENCE = '/joint_states/reference'
 """sensor_msgs/JointState of the hip alone: commanded q2d (rad) and its rate (rad/s)."""
 BALANCE_SETPOINT = '/balance_setpoint'
-"""balancer_msgs/BalanceSetpoint: the commanded hip angle q2d (rad)."""
+"""balancer_msgs/BalanceSetpoint: the commanded hip angle q2d (rad) from header.stamp on."""
+HIP_TRAJECTORY = '/hip_trajectory'
+"""trajectory_msgs/JointTrajectory of joint 'hip': a q2d trajectory from header.stamp on."""
+ROBOT_MARKERS = '/robot_markers'
+"""visualization_msgs/MarkerArray: links, joints, CoM and ground, at a reduced rate."""
 HIP_COMMAND = '/hip_command'
 """balancer_msgs/HipCommand: the actuator command of each control period."""
 CONTROLLER_STATE = '/controller_state'
@@ -43,3 +48,10 @@ TOPIC_TYPES: dict[str, str] = {
     RUN_INFO: 'std_msgs/msg/String',
 }
 """Every topic of a balancer bag and its message type (rosbag2 spelling)."""
+
+GRAPH_TOPIC_TYPES: dict[str, str] = {
+    **TOPIC_TYPES,
+    HIP_TRAJECTORY: 'trajectory_msgs/msg/JointTrajectory',
+    ROBOT_MARKERS: 'visualization_msgs/msg/MarkerArray',
+}
+"""Every topic of the running graph (what the bringup records): the bag's topics and two more."""

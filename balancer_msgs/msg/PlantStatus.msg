@@ -8,3 +8,8 @@ float64 motor_current   # motor current (A); 0 without a motor model
 bool servo_saturated    # true while the servo voltage is at its limit
 bool fallen             # true once the robot has fallen (the run is over)
 string fall_reason      # why it fell, empty while it has not
+float64 hip_torque      # mean hip torque applied over the step [t_k, t_k+1) (N m)
+float64 q1_reference    # balanced q1 of the hip reference for the TRUE robot, eq (10) (rad)
+uint64 late_commands    # real-time mode: commands that arrived after their step was integrated
+uint64 missing_commands # real-time mode: steps integrated without their own command
+string fault            # why the plant stopped without the robot falling (a missing input), or ''
