@@ -22,7 +22,6 @@ difference is far below the metrics' resolution (see docs/reproduction.md).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 from balancer_bringup_scripts.scenario import Scenario
@@ -34,26 +33,11 @@ from balancer_control.registry import make_controller
 from balancer_control.sensor_stage import SensorStage
 from balancer_plant.actuated_plant import ServoPlant
 from balancer_plant.errors import TargetError
-from balancer_plant.model import JointState, RobotModel
+from balancer_plant.fall import fall_reason
+from balancer_plant.model import RobotModel
 from balancer_plant.plant_stage import DrivenPlant, PlantStage, TorqueSource
 
 ProgressCallback = Callable[[float], None]
-
-
-def fall_reason(model: RobotModel, state: JointState) -> str:
-    """Why the robot counts as fallen in this state, or '' if it has not.
-
-    Fallen means: a joint or the tip of link 2 at or below the ground (y <= 0), or a state that is
-    no longer finite. This is what ends a run early; see docs/scenarios.md.
-    """
-    if not all(math.isfinite(v) for v in state):
-        return 'the state is no longer finite'
-    _, hip, tip = model.joint_positions(state.q1, state.q2)
-    if hip[1] <= 0.0:
-        return f'the hip touched the ground (q1 = {math.degrees(state.q1):.1f} deg)'
-    if tip[1] <= 0.0:
-        return 'the tip of link 2 touched the ground'
-    return ''
 
 
 def step_window(scenario: Scenario) -> StepWindow | None:
