@@ -65,8 +65,8 @@ def test_sweep_and_compare_write_one_overlay_and_a_json_list(tmp_path: Path) -> 
                           cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     rows = json.loads((tmp_path / 'p.json').read_text())
-    assert [row['pole'] for row in rows] == ['pole=4', 'pole=5.5', 'pole=7', 'pole=8.5',
-                                             'pole=10']
+    assert [row['pole'] for row in rows] == [4.0, 5.5, 7.0, 8.5, 10.0]
+    assert {row['controller'] for row in rows} == {'angular_momentum'}
     assert (tmp_path / 'p' / 'poles.png').is_file()
     result = balancer_sim('compare', 'straighten', '--controllers',
                           'angular_momentum,angular_momentum_2012', '--json', 'c.json',

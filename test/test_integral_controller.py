@@ -7,6 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics
+from balancer_bringup_scripts.scenario import load_scenario
+from balancer_bringup_scripts.sim import simulate
 from balancer_control.analysis import closed_loop_jacobian
 from balancer_control.controllers.angular_momentum_integral import (
     AngularMomentumIntegralController,
@@ -107,3 +110,45 @@ def test_exact_model_runs_like_the_paper_controller() -> None:
     ours = run_loop(make_controller('angular_momentum_integral', PLANT), -math.pi / 2, 0.0,
                     seconds=3.0)
     assert np.abs(paper[:, 1:] - ours[:, 1:]).max() < math.radians(0.5)
+
+
+def scenario_metrics(name: str, controller: str, bias_deg: float | None = None) -> RunMetrics:
+    """Metrics of a shipped scenario run with a given controller (and optional extra bias)."""
+    scenario = load_scenario(name).with_overrides(controller=controller)
+    if bias_deg is not None:
+        scenario = scenario.with_imperfections(passive_bias=math.radians(bias_deg))
+    return compute_metrics(simulate(scenario))
+
+
+@pytest.mark.parametrize('name', ['straighten_bias', 'crouch_bias'])
+def test_all_imperfections_and_a_1_deg_bias_leave_under_half_a_degree(name: str) -> None:
+    """Issue 7's target: with Sect. 7.2's imperfections and the 1 deg bias, true errors < 0.5 deg
+    where the paper's controller leaves several degrees (Figs. 11-12), and settling no worse than
+    1.5x the paper's controller without the bias."""
+    ours = scenario_metrics(name, 'angular_momentum_integral')
+    paper = scenario_metrics(name, 'angular_momentum')
+    assert ours.steady_state_error_q1_deg is not None
+    assert ours.steady_state_error_q2_deg is not None
+    assert abs(ours.steady_state_error_q1_deg) < 0.5
+    assert abs(ours.steady_state_error_q2_deg) < 0.5
+    assert abs(paper.steady_state_error_q2_deg or 0.0) > 5.0  # without the extension it is back
+    unbiased_paper = scenario_metrics(name.replace('_bias', ''), 'angular_momentum')
+    assert ours.settling_time_s is not None
+    assert unbiased_paper.settling_time_s is not None
+    assert ours.settling_time_s < 1.5 * unbiased_paper.settling_time_s
+
+
+def test_bias_sweep_is_removed_across_minus_3_to_3_degrees() -> None:
+    scenario = load_scenario('bias_sweep')
+    for labels, variant in scenario.sweep_variants():
+        metrics = compute_metrics(simulate(variant))
+        assert not metrics.fell, labels
+        assert abs(metrics.steady_state_error_q2_deg or 0.0) < 0.5, labels
+
+
+def test_tracking_the_fig5_command_with_bias_is_no_worse() -> None:
+    ours = scenario_metrics('track_imperfect', 'angular_momentum_integral', bias_deg=1.0)
+    paper = scenario_metrics('track_imperfect', 'angular_momentum', bias_deg=1.0)
+    assert ours.tracking_rms_q2_deg is not None
+    assert paper.tracking_rms_q2_deg is not None
+    assert ours.tracking_rms_q2_deg <= paper.tracking_rms_q2_deg

@@ -86,8 +86,8 @@ def run_labelled(runs: Sequence[tuple[str, Scenario]], quiet: bool) -> list[tupl
     return traces
 
 
-def report(traces: list[tuple[str, Trace]], args: argparse.Namespace, name: str,
-           key: str) -> int:
+def report(traces: list[tuple[str, Trace]], labels: list[Labels], args: argparse.Namespace,
+           name: str) -> int:
     """Print the metrics table, write the plot (and JSON); exit code 1 if any run fell."""
     metrics = [(label, compute_metrics(trace)) for label, trace in traces]
     print(format_table(metrics))
@@ -100,7 +100,7 @@ def report(traces: list[tuple[str, Trace]], args: argparse.Namespace, name: str,
         plot_overlay(traces, png, title=name)
     print(f'plot: {png}')
     if args.json:
-        write_json(Path(args.json), metrics, key, single=len(traces) == 1)
+        write_json(Path(args.json), metrics, labels)
         print(f'metrics: {args.json}')
     if args.bag:
         for folder, (_, trace) in zip(bag_folders(args, traces), traces, strict=True):
@@ -125,14 +125,13 @@ def bag_folders(args: argparse.Namespace, runs: Sequence[tuple[str, object]]) ->
     return folders
 
 
-def write_json(path: Path, metrics: list[tuple[str, RunMetrics]], key: str,
-               single: bool) -> None:
-    """One JSON object for a single run; a list of objects, each with ``key``, for several."""
+def write_json(path: Path, metrics: list[tuple[str, RunMetrics]], labels: list[Labels]) -> None:
+    """One JSON object for a single run; for several, a list of objects with their labels."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    if single:
+    if len(metrics) == 1:
         payload: object = metrics[0][1].as_dict()
     else:
-        payload = [{key: label, **m.as_dict()} for label, m in metrics]
+        payload = [{**label, **m.as_dict()} for label, (_, m) in zip(labels, metrics, strict=True)]
     path.write_text(json.dumps(payload, indent=2) + '\n', encoding='utf-8')
 
 
@@ -147,38 +146,58 @@ def with_imperfections(scenario: Scenario, args: argparse.Namespace) -> Scenario
         raise ScenarioError(f'--bias-deg: {error}') from None
 
 
+Labels = dict[str, object]
+"""What tells runs apart: the controller and any swept parameter, e.g. {'pole': 7.0}."""
+
+
+def label_text(labels: Labels, others: Sequence[Labels]) -> str:
+    """A short name for a run: the labels that differ between the runs (all, if alone)."""
+    keys = [key for key in labels if len(others) == 1
+            or any(other.get(key) != labels[key] for other in others)] or list(labels)
+    return ' '.join(str(labels[k]) if k == 'controller' else f'{k}={labels[k]:g}'
+                    for k in keys)
+
+
+def variants(scenario: Scenario) -> list[tuple[Labels, Scenario]]:
+    """The runs of a scenario: one per value of its sweep, each labelled with its controller."""
+    return [({'controller': variant.controller, **labels}, variant)
+            for labels, variant in scenario.sweep_variants()]
+
+
 def command_run(args: argparse.Namespace) -> int:
     """``run``: one scenario (or its sweep), metrics table, plot, optional JSON."""
     scenario = with_imperfections(load_scenario(args.scenario).with_overrides(
         controller=args.controller, pole=args.pole, duration=args.duration), args)
-    if scenario.sweep is not None and args.pole is None:
-        parameter, values = scenario.sweep
-        runs = [(f'{parameter}={value:g}', replace(scenario, controller_params=dict(
-            scenario.controller_params, **{parameter: value}))) for value in values]
-    else:
-        runs = [(scenario.controller, scenario)]
-    bag_folders(args, runs)  # refuse an existing bag folder before the run, not after
-    return report(run_labelled(runs, args.quiet), args, scenario.name, key=scenario.sweep[0]
-                  if scenario.sweep and args.pole is None else 'controller')
+    if args.pole is not None and scenario.sweep is not None and scenario.sweep[0] == 'pole':
+        scenario = replace(scenario, sweep=None)  # --pole replaces a pole sweep
+    return run_all(variants(scenario), args, scenario.name)
 
 
 def command_compare(args: argparse.Namespace) -> int:
-    """``compare``: the same scenario with several controllers, one overlay plot and table."""
+    """``compare``: the same scenario (and its sweep) with several controllers."""
     names = [name.strip() for name in args.controllers.split(',') if name.strip()]
     if not names:
         raise ScenarioError('--controllers: give at least one controller name')
     base = with_imperfections(load_scenario(args.scenario).with_overrides(
         duration=args.duration), args)
-    runs = []
+    runs: list[tuple[Labels, Scenario]] = []
     for name in names:
         takes_pole = any(spec.name == 'pole' for spec in controller_class(name).parameters)
         if args.pole is not None and not takes_pole:
             print(f'note: {name} has no pole parameter; --pole does not apply to it',
                   file=sys.stderr)
-        runs.append((name, base.with_overrides(controller=name,
-                                               pole=args.pole if takes_pole else None)))
-    bag_folders(args, runs)
-    return report(run_labelled(runs, args.quiet), args, f'{base.name}_compare', key='controller')
+        runs += variants(base.with_overrides(controller=name,
+                                             pole=args.pole if takes_pole else None))
+    return run_all(runs, args, f'{base.name}_compare')
+
+
+def run_all(runs: list[tuple[Labels, Scenario]], args: argparse.Namespace, name: str) -> int:
+    """Simulate every run, then print, plot and save their results together."""
+    all_labels = [labels for labels, _ in runs]
+    named = [(label_text(labels, all_labels), scenario) for labels, scenario in runs]
+    bag_folders(args, named)  # refuse an existing bag folder before the runs, not after
+    traces = run_labelled(named, args.quiet)
+    return report(traces, all_labels, args, name)
 
 
 def command_list(args: argparse.Namespace) -> int:

@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from balancer_bringup_scripts.fields import ScenarioError, Section
+from balancer_bringup_scripts.fields import ScenarioError, Section, number_value
 from balancer_bringup_scripts.imperfections import Imperfections, parse_imperfections
 from balancer_bringup_scripts.profile import KINDS, CommandProfile, Segment
 from balancer_control.registry import controller_class
@@ -79,6 +79,21 @@ class Scenario:
                                     f'got {duration}')
             changed = replace(changed, duration=duration)
         return changed
+
+    def sweep_variants(self) -> list[tuple[dict[str, float], Scenario]]:
+        """One (label, scenario) per value of ``sweep``; just this scenario when it has none."""
+        if self.sweep is None:
+            return [({}, self)]
+        parameter, values = self.sweep
+        variants = []
+        for value in values:
+            if parameter == SWEEP_BIAS:
+                variant = self.with_imperfections(passive_bias=math.radians(value))
+            else:
+                variant = replace(self, controller_params=dict(self.controller_params,
+                                                               **{parameter: value}))
+            variants.append(({parameter: value}, replace(variant, sweep=None)))
+        return variants
 
     def with_imperfections(self, *, imperfect: bool = False,
                            passive_bias: float | None = None) -> Scenario:
@@ -282,21 +297,30 @@ def parse_scenario(data: Any, *, default_name: str = 'scenario', source: str = '
                     source=source, imperfections=imperfections)
 
 
+SWEEP_BIAS = 'q1_bias_deg'
+"""The sweepable imperfection: the passive-encoder bias in degrees (Sect. 7.3)."""
+
+
 def parse_sweep(section: Section, controller: str, params: dict[str, float]
                 ) -> tuple[str, tuple[float, ...]]:
-    """The ``sweep`` field: a parameter of the controller and a non-empty list of values."""
+    """The ``sweep`` field: a controller parameter (or q1_bias_deg) and a list of values."""
     cls = controller_class(controller)
-    names = tuple(spec.name for spec in cls.parameters)
+    names = (*(spec.name for spec in cls.parameters), SWEEP_BIAS)
     parameter = section.text('parameter', choices=names)
     raw = section.raw('values', required=True)
     if not isinstance(raw, list) or not raw:
         raise ScenarioError(f'{section.path("values")}: expected a non-empty list of numbers')
     values = []
     for i, value in enumerate(raw):
+        where = f'{section.path("values")}[{i}]'
         try:
+            if parameter == SWEEP_BIAS:
+                values.append(number_value(value, where, unit='deg', minimum=-45.0,
+                                           maximum=45.0))
+                continue
             cls.resolve_parameters(dict(params, **{parameter: value}))
         except BalancerError as error:
-            raise ScenarioError(f'{section.path("values")}[{i}]: {error}') from None
+            raise ScenarioError(f'{where}: {error}') from None
         values.append(float(value))
     section.finish()
     return parameter, tuple(values)
