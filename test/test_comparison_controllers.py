@@ -157,7 +157,7 @@ def test_grizzle_output_follows_its_error_equation(moving: bool) -> None:
 
 @pytest.mark.parametrize('name', ['angular_momentum', 'lqr', 'berkemeier_fearing', 'grizzle'])
 def test_straightens_from_crouched(name: str) -> None:
-    scenario = load_scenario('compare_straighten').with_overrides(controller=name)
+    scenario = load_scenario('straighten').with_overrides(controller=name)
     assert scenario.controller_params == CONTROLLERS[name].resolve_parameters({})
     trace = simulate(scenario)
     assert not trace.fell
@@ -176,7 +176,7 @@ def test_linear_controllers_lose_balance_on_the_crouching_step(name: str,
 
 
 def test_berkemeier_fearing_beyond_minus_five_is_unstable() -> None:
-    trace = simulate(load_scenario('compare_straighten').with_overrides(
+    trace = simulate(load_scenario('straighten').with_overrides(
         controller='berkemeier_fearing', pole=6.0))
     assert trace.fell
 
@@ -233,3 +233,16 @@ def test_bad_parameters_are_refused(cls: type[GrizzleController | LqrController 
                                     params: dict[str, float], field: str) -> None:
     with pytest.raises(ParameterError, match=field):
         cls(MODEL, params)
+
+
+def test_fig14_bias_error_same_for_spong_and_bf_a_third_smaller_for_ours_and_grizzle() -> None:
+    """Sect. 8 with a 1 deg passive-encoder bias and everything else perfect."""
+    errors = {}
+    for name in ('angular_momentum', 'lqr', 'berkemeier_fearing', 'grizzle'):
+        scenario = load_scenario('straighten').with_overrides(controller=name)
+        trace = simulate(scenario.with_imperfections(passive_bias=math.radians(1.0)))
+        assert not trace.fell
+        errors[name] = abs(trace.q2[-1])
+    assert errors['berkemeier_fearing'] == pytest.approx(errors['lqr'], rel=0.05)
+    for ours in ('angular_momentum', 'grizzle'):
+        assert 0.5 < errors[ours] / errors['lqr'] < 0.75  # "roughly one third smaller"
