@@ -18,14 +18,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
-from balancer_control.controllers.base import Controller, ParameterSpec, Reference
+from balancer_control.controllers.base import Controller, ParameterSpec, Reference, pole_spec
 from balancer_control.gains import balance_coefficients, gains_2012, pole_placement_gains
 from balancer_plant.model import JointState, RobotModel
 
-POLE = ParameterSpec(
-    name='pole', default=7.0, unit='1/s', minimum=0.0, maximum=1000.0, exclusive_minimum=True,
-    description='closed-loop poles are placed at -pole (eqs 21-23); larger is faster, with more '
-                'overshoot and wrong-way motion (Fig. 6)')
+POLE = pole_spec('closed-loop poles are placed at -pole (eqs 21-23); larger is faster, with '
+                 'more overshoot and wrong-way motion (Fig. 6)')
 
 
 class AngularMomentumController(Controller):
@@ -90,11 +88,8 @@ class AngularMomentum2012Controller(AngularMomentumController):
     name = 'angular_momentum_2012'
     summary = ('Azad & Featherstone 2012, eq (11): angular momentum + feed-forward tau_g^d; '
                'three poles at -pole, the fourth fixed by the mechanism')
-    parameters = (ParameterSpec(
-        name='pole', default=7.0, unit='1/s', minimum=0.0, maximum=1000.0,
-        exclusive_minimum=True,
-        description='three closed-loop poles at -pole; the fourth is fixed by the mechanism '
-                    'at -p0^4/pole^3 (see gains_2012)'),)
+    parameters = (pole_spec('three closed-loop poles at -pole; the fourth is fixed by the '
+                            'mechanism at -p0^4/pole^3 (see gains_2012)'),)
 
     def _schedule_gains(self, q2d: float) -> None:
         coeffs = balance_coefficients(self.model, q2d)

@@ -48,6 +48,12 @@ class ParameterSpec:
         return number
 
 
+def pole_spec(description: str, default: float = 7.0) -> ParameterSpec:
+    """The ``pole`` parameter most controllers take: a pole magnitude p > 0 (poles at -p), 1/s."""
+    return ParameterSpec(name='pole', default=default, unit='1/s', minimum=0.0, maximum=1000.0,
+                         exclusive_minimum=True, description=description)
+
+
 @dataclass(frozen=True)
 class Reference:
     """One sample of the hip command: q2d (rad) and its time derivatives (zero for a setpoint)."""

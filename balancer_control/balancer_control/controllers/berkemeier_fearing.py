@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from balancer_control.controllers.base import ParameterSpec
+from balancer_control.controllers.base import pole_spec
 from balancer_control.controllers.linear_feedback import LinearFeedbackController
 from balancer_control.gains import validate_pole
 from balancer_control.linearisation import FloatArray, Linearisation
@@ -31,11 +31,8 @@ class BerkemeierFearingController(LinearFeedbackController):
     name = 'berkemeier_fearing'
     summary = ('Berkemeier & Fearing (Sect. 8), reconstructed: linear feedback with all four '
                'poles at -pole by Ackermann')
-    parameters = (ParameterSpec(
-        name='pole', default=5.0, unit='1/s', minimum=0.0, maximum=1000.0,
-        exclusive_minimum=True,
-        description='all four linearised poles at -pole; paper: 5 (slower below, unstable '
-                    'above, Sect. 8)'),)
+    parameters = (pole_spec('all four linearised poles at -pole; paper: 5 (slower below, '
+                            'unstable above, Sect. 8)', default=5.0),)
 
     def design_gain(self, lin: Linearisation) -> FloatArray:
         """Ackermann's gain for four poles at -pole."""

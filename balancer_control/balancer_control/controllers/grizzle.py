@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from balancer_control.controllers.base import Controller, ParameterSpec, Reference
+from balancer_control.controllers.base import Controller, ParameterSpec, Reference, pole_spec
 from balancer_control.gains import balance_coefficients
 from balancer_plant.errors import BalancerError
 from balancer_plant.model import JointState, RobotModel
@@ -59,10 +59,7 @@ class GrizzleController(Controller):
     summary = ("Grizzle et al. (Sect. 8), reconstructed: output L + K (gamma0 - gamma0_d) of "
                'relative degree three, error-equation eigenvalues at -pole')
     parameters = (
-        ParameterSpec(name='pole', default=7.0, unit='1/s', minimum=0.0, maximum=1000.0,
-                      exclusive_minimum=True,
-                      description='the error equation of y has a triple eigenvalue at -pole; '
-                                  'paper: 7 (Sect. 8)'),
+        pole_spec('the error equation of y has a triple eigenvalue at -pole; paper: 7 (Sect. 8)'),
         ParameterSpec(name='k_gain', default=0.8, unit='N m s/rad', minimum=0.0, maximum=100.0,
                       exclusive_minimum=True,
                       description='the K of Grizzle et al.: zero-dynamics eigenvalue -K/H11(q2d);'
