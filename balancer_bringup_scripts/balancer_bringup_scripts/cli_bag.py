@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from balancer_bringup_scripts.bag import bag_info, export_csv, read_trace_bag, write_trace_bag
+from balancer_bringup_scripts.bag_repair import repair_bag
 from balancer_bringup_scripts.cli_common import run_handler
 from balancer_bringup_scripts.metrics import compute_metrics, format_table
 from balancer_plant.errors import BalancerError
@@ -24,6 +25,7 @@ examples:
   balancer-bag metrics out/straighten_bag --json out/straighten_bag.json
   balancer-bag plot out/straighten_bag --out out/plots            # out/plots/straighten_bag.png
   balancer-bag export out/straighten_bag --csv out/straighten_csv  # one CSV per topic
+  balancer-bag repair out/killed_bag                              # after a recorder died
 
 A bag is a rosbag2 folder (metadata.yaml and an .mcap file), as `ros2 bag record` writes it.
 """
@@ -80,6 +82,12 @@ def command_write(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_repair(args: argparse.Namespace) -> int:
+    """``repair``: rebuild a bag whose recorder died from what its MCAP file still holds."""
+    print(repair_bag(Path(args.bag)))
+    return 0
+
+
 def write_text(path: Path, text: str) -> None:
     """Write a text file, creating its folder; BalancerError naming the path if that fails."""
     try:
@@ -115,6 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help='folder for BAG_NAME.png (default: the folder holding the bag)')
     export = bag_command('export', 'export every topic of a bag as a CSV file', command_export)
     export.add_argument('--csv', required=True, metavar='DIR', help='folder for the CSV files')
+
+    bag_command('repair', 'rebuild a bag left by a killed recorder: keep every complete '
+                'message, write a new .mcap and metadata.yaml', command_repair)
 
     write = sub.add_parser('write', help='simulate a scenario and save it as a bag',
                            description='Run a scenario offline (as balancer-sim run does) and '
