@@ -35,5 +35,11 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy $(foreach p,$(PY_PACKAGES),$(p)/$(p)) test
 
+# Benchmarks (docs/performance.md): tables on stdout, JSON in bench/results/; never fails on a
+# timing. `python -P` needs bench installed (the working directory is not on sys.path).
+bench: $(STAMP)
+	$(BIN)/python -P -c 'import bench' 2>/dev/null || $(BIN)/pip install --quiet --disable-pip-version-check --no-deps -e ./bench
+	$(BIN)/python -P -m bench $(BENCH_ARGS)
+
 clean:
 	rm -rf $(VENV) $(OUT) build install log

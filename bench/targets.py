@@ -1,0 +1,103 @@
+"""Section 5: the performance targets of the project's issue, each judged on this run's results.
+
+A target is a row of :data:`TARGETS`: a name, what it asks, and a function from the results to
+(measured value, threshold, met). A target whose input is missing (section not run, peer skipped)
+is reported as 'not measured'. Nothing fails on a target: they are printed and stored.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+Judgement = tuple[float, float, bool] | None
+"""(measured, threshold, met), or None when the run has no figure for it."""
+
+PEER_FLOOR_RTF = 300.0
+"""The issue's Drake figure (about 300x real time); the target is at least this, and Drake."""
+
+
+@dataclass(frozen=True)
+class Target:
+    """One target: how to read it off the results."""
+
+    name: str
+    wants: str
+    judge: Callable[[dict[str, Any]], Judgement]
+    unit: str
+
+
+def _get(results: dict[str, Any], *keys: str) -> Any:
+    """results[k1][k2]... or None if any key is missing."""
+    value: Any = results
+    for key in keys:
+        if not isinstance(value, dict) or key not in value:
+            return None
+        value = value[key]
+    return value
+
+
+def perfect_vs_peer(results: dict[str, Any]) -> Judgement:
+    """Ours (lqr task) at least as fast as Drake's default in the same run, and >= 300x."""
+    ours = _get(results, 'peer', 'ours', 'rtf_best')
+    if ours is None:
+        return None
+    drake = _get(results, 'peer', 'drake', 'integrators', 'default', 'rtf_best')
+    threshold = max(PEER_FLOOR_RTF, drake or 0.0)
+    return ours, threshold, ours >= threshold
+
+
+def imperfect_rtf(results: dict[str, Any]) -> Judgement:
+    """angular_momentum with all of Sect. 7.2 at >= 20x real time."""
+    value = _get(results, 'sim_speed', 'controllers', 'angular_momentum', 'imperfect',
+                 'rtf_best')
+    return None if value is None else (value, 20.0, value >= 20.0)
+
+
+def imperfect_accuracy(encoders: str) -> Callable[[dict[str, Any]], Judgement]:
+    """Max angle difference (deg) to the 10x finer servo integration, <= 0.05 deg."""
+    def judge(results: dict[str, Any]) -> Judgement:
+        value = _get(results, 'sim_speed', 'imperfect_accuracy', encoders, 'max_difference_deg')
+        return None if value is None else (value, 0.05, value <= 0.05)
+    return judge
+
+
+def step_with_gains(results: dict[str, Any]) -> Judgement:
+    """angular_momentum step with the gain update (new setpoint, trajectory) under 20 us."""
+    cases = _get(results, 'step_cost', 'controllers', 'angular_momentum')
+    if not cases:
+        return None
+    values = [cases[c]['us_best'] for c in ('new_setpoint', 'trajectory')
+              if cases.get(c, {}).get('status') == 'ok']
+    if not values:
+        return None
+    return max(values), 20.0, max(values) < 20.0
+
+
+TARGETS: tuple[Target, ...] = (
+    Target('perfect_faster_than_drake', 'perfect model, 1 kHz controller, state every step: '
+           'faster than Drake in the same run and >= 300x', perfect_vs_peer, 'x real time'),
+    Target('imperfect_rtf', 'all imperfections (1 kHz, stiff motor): >= 20x real time',
+           imperfect_rtf, 'x real time'),
+    Target('imperfect_accuracy', 'all imperfections: within 0.05 deg of 10x finer servo '
+           'integration (paper encoders)', imperfect_accuracy('paper_encoders'), 'deg'),
+    Target('imperfect_accuracy_exact_encoders', 'the same with unquantised encoders',
+           imperfect_accuracy('exact_encoders'), 'deg'),
+    Target('am_step_with_gains', 'angular_momentum step incl. gain update: < 20 us',
+           step_with_gains, 'us'),
+)
+
+
+def evaluate(results: dict[str, Any]) -> dict[str, Any]:
+    """Every target's measured value, threshold and verdict."""
+    out: dict[str, Any] = {}
+    for target in TARGETS:
+        judged = target.judge(results)
+        if judged is None:
+            out[target.name] = {'wants': target.wants, 'status': 'not measured'}
+            continue
+        value, threshold, met = judged
+        out[target.name] = {'wants': target.wants, 'value': value, 'threshold': threshold,
+                            'unit': target.unit, 'status': 'met' if met else 'not met'}
+    return out

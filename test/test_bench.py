@@ -1,0 +1,56 @@
+"""The benchmark runner in its smoke configuration writes its JSON with every section's keys.
+
+No timing is asserted: benchmarks are not tests. The runner is loaded from bench/ by path (it
+need not be installed; `make bench` installs it for `python -P -m bench`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import json
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / 'bench'
+
+
+def bench_runner() -> ModuleType:
+    """bench.runner, importing the bench package from its folder if it is not installed."""
+    if 'bench' not in sys.modules:
+        spec = importlib.util.spec_from_file_location(
+            'bench', BENCH / '__init__.py', submodule_search_locations=[str(BENCH)])
+        assert spec is not None
+        assert spec.loader is not None
+        package = importlib.util.module_from_spec(spec)
+        sys.modules['bench'] = package
+        spec.loader.exec_module(package)
+    return importlib.import_module('bench.runner')
+
+
+def test_smoke_run_writes_json_with_every_section(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / 'smoke.json'
+    runner = bench_runner()
+    sections = 'sim_speed,step_cost,scaling,peer'
+    assert runner.main(['--config', 'smoke', '--only', sections, '--out', str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert '5. targets' in printed
+    results = json.loads(out.read_text(encoding='utf-8'))
+    assert {'config', 'machine', 'targets', *sections.split(',')} <= set(results)
+    assert results['config']['name'] == 'smoke'
+    for section in sections.split(','):
+        assert results[section].get('status') != 'failed', results[section].get('traceback')
+    speed = results['sim_speed']
+    assert set(speed) >= {'controllers', 'perfect_vs_solve_ivp', 'imperfect_accuracy'}
+    assert {'perfect', 'imperfect'} <= set(speed['controllers']['angular_momentum'])
+    assert 'rtf_best' in speed['controllers']['angular_momentum']['perfect']
+    steps = results['step_cost']['controllers']['angular_momentum']
+    assert {'steady', 'new_setpoint', 'trajectory'} <= set(steps)
+    assert {'sim_perfect', 'sim_imperfect', 'bag'} <= set(results['scaling'])
+    assert results['peer']['drake']['status'] in ('ok', 'skipped')
+    assert set(results['targets']) >= {'perfect_faster_than_drake', 'imperfect_rtf',
+                                       'imperfect_accuracy', 'am_step_with_gains'}
