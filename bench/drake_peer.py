@@ -111,7 +111,9 @@ def simulate(request: dict[str, Any], integrator: dict[str, Any]
     set_parameters(plant, plant_context, robot)
     x0 = to_drake(request['initial_state'])
     plant_context.SetContinuousState(x0)
-    # The hold starts with the controller's torque at t = 0 (its first periodic sample is at Ts).
+    # Preset the hold with the controller's torque at t = 0. Drake samples the hold at t = 0 as
+    # well (a hold fed by a constant outputs it from the first step); the preset only makes the
+    # logged torque at t = 0 the applied one instead of the hold's initial zero.
     hold.GetMyMutableContextFromRoot(root).SetDiscreteState(
         [float(-gain @ (x0 - UPRIGHT))])
     chosen = simulator.get_mutable_integrator()
