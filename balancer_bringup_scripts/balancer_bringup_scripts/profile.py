@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from balancer_control.controllers.base import Reference
 
@@ -67,6 +67,14 @@ class CommandProfile:
             return Reference(self.initial)
         segment = self.segments[index]
         return self._evaluate(segment, self._start_values[index], min(t, segment.end))
+
+    def moving_sample(self, index: int, tau: float) -> Reference:
+        """Segment ``index`` at ``tau`` s after its start with its motion continued past its end.
+
+        For a sine: the velocity and acceleration its last trajectory point must carry.
+        """
+        segment = replace(self.segments[index], duration=math.inf)
+        return self._evaluate(segment, self._start_values[index], segment.at + tau)
 
     @staticmethod
     def _evaluate(segment: Segment, start: float, t: float) -> Reference:

@@ -1,0 +1,423 @@
+"""``balancer-bringup``: run a scenario on the ROS graph, record it, print the metrics, plot it.
+
+Starts the plant, sensor, controller and reference nodes (each its own process, or all in this
+one with ``--single-process``), records every topic into a rosbag2 MCAP bag from the moment the
+graph is connected, starts the plant once the controller holds the whole reference, waits for
+the run to end (or Ctrl-C with ``--duration 0``), stops everything, and reports from the bag.
+Exit code 0, 1 if the robot fell, 2 on bad input, 3 if the graph failed (a node died, an input
+went missing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from balancer_bringup_scripts.bag import read_trace_bag, run_info_json
+from balancer_bringup_scripts.fields import ScenarioError, angle_value
+from balancer_bringup_scripts.graph_params import (
+    CONTROLLER,
+    MODES,
+    NODES,
+    PLANT,
+    REFERENCE,
+    SENSORS,
+    GraphParams,
+    graph_params,
+    merged,
+    params_yaml,
+    read_params_yaml,
+)
+from balancer_bringup_scripts.metrics import compute_metrics, format_table
+from balancer_bringup_scripts.plots import plot_run
+from balancer_bringup_scripts.recorder import Recorder
+from balancer_bringup_scripts.reference_plan import profile_entries
+from balancer_bringup_scripts.scenario import Scenario, load_scenario
+from balancer_bringup_scripts.sim import step_window
+from balancer_bringup_scripts.topics import (
+    CONTROLLER_STATE,
+    HIP_COMMAND,
+    JOINT_STATES,
+    JOINT_STATES_ESTIMATED,
+    JOINT_STATES_MEASURED,
+    JOINT_STATES_REFERENCE,
+    PLANT_STATUS,
+)
+from balancer_bringup_scripts.trace import Trace
+from balancer_control.reference_schedule import Setpoint
+from balancer_plant.errors import BalancerError
+
+MODULES = {PLANT: 'balancer_plant.plant_node', SENSORS: 'balancer_control.sensor_node',
+           CONTROLLER: 'balancer_control.controller_node',
+           REFERENCE: 'balancer_bringup_scripts.reference_node'}
+"""The module each node runs from (``python -m``), by node name."""
+STEP_TOPICS = (JOINT_STATES, JOINT_STATES_MEASURED, JOINT_STATES_ESTIMATED,
+               JOINT_STATES_REFERENCE, CONTROLLER_STATE, HIP_COMMAND, PLANT_STATUS)
+"""One message per step on each: what the recorder must have before the bag is closed."""
+CONNECT_TIMEOUT = 60.0
+"""Bound (s) on discovery, on the reference reaching the controller, and on draining the bag."""
+
+
+class GraphError(BalancerError):
+    """The graph did not come up, or failed during the run (exit code 3)."""
+
+
+@dataclass
+class RunResult:
+    """How a run ended: the bag, its trace, a fault if the graph failed."""
+
+    bag: Path
+    trace: Trace
+    fault: str = ''
+
+
+class Children:
+    """The node processes: started with sys.executable -m, stopped with bounded signals."""
+
+    def __init__(self, params_file: Path, env: dict[str, str]) -> None:
+        self.params_file = params_file
+        self.env = env
+        self.processes: dict[str, subprocess.Popen[bytes]] = {}
+
+    def start(self, names: Sequence[str]) -> None:
+        """One process per node."""
+        for name in names:
+            command = [sys.executable, '-m', MODULES[name], '--ros-args', '--params-file',
+                       str(self.params_file), '-r', f'__node:={name}']
+            self.processes[name] = subprocess.Popen(command, env=self.env,
+                                                    start_new_session=True)
+
+    def dead(self) -> str:
+        """'' while every node runs, else which one exited and how."""
+        for name, process in self.processes.items():
+            code = process.poll()
+            if code is not None:
+                return f'the {name} node exited with code {code}'
+        return ''
+
+    def stop(self, grace: float = 10.0) -> None:
+        """SIGINT, wait; then SIGTERM, wait; then SIGKILL: no process outlives the bringup."""
+        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [p for p in self.processes.values() if p.poll() is None]
+            if not alive:
+                return
+            for process in alive:
+                process.send_signal(sig)
+            deadline = time.monotonic() + wait
+            for process in alive:
+                try:
+                    process.wait(max(deadline - time.monotonic(), 0.01))
+                except subprocess.TimeoutExpired:
+                    pass
+
+
+class Graph:
+    """One run of the graph: the rclpy context, the executor thread, the nodes, the recorder."""
+
+    def __init__(self, scenario: Scenario, params: GraphParams, bag: Path, *,
+                 single_process: bool, work: Path) -> None:
+        self.scenario = scenario
+        self.params = params
+        self.params_file = work / 'graph_params.yaml'
+        self.params_file.write_text(params_yaml(params), encoding='utf-8')
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.executor = EventsExecutor(context=self.context)
+        self.recorder = Recorder(bag, context=self.context)
+        self.client_node = Node('bringup', context=self.context)
+        # Clients are made before the executor spins: creating or destroying them from this
+        # thread while the EventsExecutor spins in another deadlocks.
+        self.clients = {service: self.client_node.create_client(Trigger, service)
+                        for service in (f'/{PLANT}/start', f'/{CONTROLLER}/reference_status')}
+        # One timer for every wait: timers made after the first spin never fire here.
+        self._poll: Callable[[], None] | None = None
+        self.client_node.create_timer(0.02, lambda: self._poll() if self._poll else None)
+        self.executor.add_node(self.recorder)
+        self.executor.add_node(self.client_node)
+        self.nodes: list[Node] = []
+        self.children = Children(self.params_file, dict(os.environ))
+        self.single_process = single_process
+
+    def wait_for(self, condition: Callable[[], bool], timeout: float, what: str,
+                 check_children: bool = True) -> None:
+        """Spin until ``condition`` holds (checked every 20 ms); GraphError after ``timeout``.
+
+        Everything rclpy runs in this one thread: the EventsExecutor is not safe to use from
+        another thread while it spins.
+        """
+        deadline = time.monotonic() + timeout
+        done: Future = Future()
+        problem: list[str] = []
+
+        def check() -> None:
+            if condition():
+                done.set_result(True)
+            elif check_children and (dead := self.children.dead()):
+                problem.append(f'while waiting for {what}: {dead}')
+                done.set_result(False)
+            elif time.monotonic() > deadline:
+                problem.append(f'timed out after {timeout:g} s waiting for {what}')
+                done.set_result(False)
+        self._poll = check
+        try:
+            while not done.done():  # with no timeout, this executor's wait never ends here
+                self.executor.spin_until_future_complete(done, timeout_sec=0.5)
+        finally:
+            self._poll = None
+        if problem:
+            raise GraphError(problem[0])
+
+    def start_nodes(self) -> None:
+        """Start the four nodes (processes, or node objects in this executor)."""
+        if self.single_process:
+            from balancer_bringup_scripts.reference_node import ReferenceNode  # noqa: PLC0415
+            from balancer_control.controller_node import ControllerNode  # noqa: PLC0415
+            from balancer_control.sensor_node import SensorNode  # noqa: PLC0415
+            from balancer_plant.plant_node import PlantNode  # noqa: PLC0415
+            args = ['--ros-args', '--params-file', str(self.params_file)]
+            for cls in (PlantNode, SensorNode, ControllerNode, ReferenceNode):
+                node = cls(context=self.context, cli_args=args)
+                self.nodes.append(node)
+                self.executor.add_node(node)
+        else:
+            self.children.start(NODES)
+
+    def call(self, service: str, timeout: float) -> Trigger.Response:
+        """Call a std_srvs/Trigger service once it is available."""
+        client = self.clients[service]
+        self.wait_for(client.service_is_ready, timeout, f'service {service}')
+        future = client.call_async(Trigger.Request())
+        self.wait_for(future.done, timeout, f'an answer from {service}')
+        result: Trigger.Response = future.result()
+        return result
+
+    def connect(self) -> None:
+        """Wait until every topic is matched and the controller holds the whole reference."""
+        node = self.client_node
+        needed = {JOINT_STATES: 2, JOINT_STATES_ESTIMATED: 2, HIP_COMMAND: 2,
+                  JOINT_STATES_REFERENCE: 2, JOINT_STATES_MEASURED: 1, CONTROLLER_STATE: 1,
+                  PLANT_STATUS: 1}
+
+        def matched() -> bool:
+            return all(node.count_subscribers(topic) >= count and node.count_publishers(topic)
+                       for topic, count in needed.items())
+        self.wait_for(matched, CONNECT_TIMEOUT, 'the graph to connect')
+        entries = profile_entries(self.scenario.command,
+                                  float(self.params[REFERENCE]['sine_spacing']))
+        setpoints = sum(isinstance(e, Setpoint) for e in entries)
+        expected = {'setpoints': setpoints, 'trajectories': len(entries) - setpoints}
+
+        client = self.clients[f'/{CONTROLLER}/reference_status']
+        self.wait_for(client.service_is_ready, CONNECT_TIMEOUT, 'the controller\'s service')
+        pending: list[Future] = []
+
+        def has_reference() -> bool:  # polled from a timer: it must not block
+            if not pending:
+                pending.append(client.call_async(Trigger.Request()))
+                return False
+            if not pending[0].done():
+                return False
+            status = json.loads(pending.pop().result().message)
+            return all(status[key] >= value for key, value in expected.items())
+        self.wait_for(has_reference, CONNECT_TIMEOUT, f'the controller to hold the reference '
+                      f'({expected})')
+
+    def start(self) -> None:
+        """Tell the plant to start stepping."""
+        answer = self.call(f'/{PLANT}/start', CONNECT_TIMEOUT)
+        if not answer.success:
+            raise GraphError(f'the plant refused to start: {answer.message}')
+
+    def run(self, progress: Callable[[float], None] | None) -> str:
+        """Wait for the run's end (last step, fall or fault); return the fault, or ''."""
+        samples = round(self.scenario.duration / self.scenario.control_period) + 1
+        forever = float(self.params[PLANT]['duration']) == 0.0
+        outcome: list[str] = []
+
+        def over() -> bool:
+            status = self.recorder.last_status
+            if status is None:
+                return False
+            if status.fault:
+                outcome.append(str(status.fault))
+                return True
+            if progress is not None and not forever:
+                progress((status.step + 1) / samples)
+            return bool(status.fallen) or (not forever and status.step >= samples - 1)
+        try:
+            self.wait_for(over, math.inf, 'the run to end')
+        except GraphError as error:
+            return str(error)
+        return outcome[0] if outcome else ''
+
+    def drain(self) -> None:
+        """Wait until the recorder holds every step's message on every per-step topic."""
+        counts = self.recorder.counts
+        status = self.recorder.last_status
+        rows = 0 if status is None else int(status.step) + (0 if status.fallen else 1)
+
+        def complete() -> bool:
+            return all(counts[topic] >= rows for topic in STEP_TOPICS)
+        self.wait_for(complete, CONNECT_TIMEOUT, f'the recorder to receive all {rows} steps',
+                      check_children=False)
+
+    def close(self, run_info: str) -> Path:
+        """Stop the nodes and the executor, close the bag, shut rclpy down."""
+        self.children.stop()
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        folder = self.recorder.close(run_info)
+        self.recorder.destroy_node()
+        self.client_node.destroy_node()
+        self.context.try_shutdown()
+        return folder
+
+
+def describe(scenario: Scenario, recorder: Recorder, controller: str) -> str:
+    """The /run_info JSON of the run, as bag.run_info_json writes it for offline traces."""
+    fall = recorder.fall
+    trace = Trace.allocate(0, scenario=scenario.name, controller=controller,
+                           step=step_window(scenario), tracking_window=scenario.tracking_window,
+                           link_lengths=(scenario.robot.l1, scenario.robot.l2),
+                           fall_time=None if fall is None else float(fall.sim_time),
+                           fall_reason='' if fall is None else str(fall.fall_reason),
+                           extra={'imperfections': scenario.imperfections.describe(),
+                                  'source': 'balancer-bringup'})
+    return run_info_json(trace)
+
+
+def run_graph(scenario: Scenario, params: GraphParams, bag: Path, *, single_process: bool,
+              progress: Callable[[float], None] | None = None) -> RunResult:
+    """Run the scenario on the graph, recording into ``bag``; the trace read back from it."""
+    with tempfile.TemporaryDirectory(prefix='balancer-bringup-') as work:
+        graph = Graph(scenario, params, bag, single_process=single_process, work=Path(work))
+        fault = ''
+        try:
+            graph.start_nodes()
+            graph.connect()
+            graph.start()
+            fault = graph.run(progress)
+            if not fault:
+                graph.drain()
+        except KeyboardInterrupt:
+            fault = ''
+        except GraphError as error:
+            fault = str(error)
+        finally:
+            graph.close(describe(scenario, graph.recorder, str(params[CONTROLLER]['controller'])))
+    return RunResult(bag, read_trace_bag(bag), fault)
+
+
+def progress_printer(label: str) -> Callable[[float], None]:
+    """A progress line on stderr every 10 %."""
+    shown = [-1]
+    start = time.monotonic()
+
+    def show(fraction: float) -> None:
+        tenth = int(fraction * 10)
+        if tenth != shown[0]:
+            shown[0] = tenth
+            print(f'\r{label}: {fraction * 100:3.0f} % ({time.monotonic() - start:.1f} s)',
+                  end='\n' if fraction >= 1.0 else '', file=sys.stderr, flush=True)
+    return show
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line."""
+    parser = argparse.ArgumentParser(prog='balancer-bringup', description=__doc__.split('\n')[0])
+    parser.add_argument('scenario', help='shipped scenario name or scenario file')
+    parser.add_argument('--controller', help='registry name of the control law')
+    parser.add_argument('--mode', choices=MODES, default='lockstep')
+    parser.add_argument('--imperfect', action='store_true', help='all imperfections of Sect. 7.2')
+    parser.add_argument('--bias-deg', type=float, help='q1 encoder bias (deg), Sect. 7.3')
+    parser.add_argument('--bag', help='bag folder to record (default out/NAME/bag-TIME)')
+    parser.add_argument('--params', help='ROS params file laid over the scenario\'s parameters')
+    parser.add_argument('--duration', type=float, help='simulated time (s); 0 runs until Ctrl-C')
+    parser.add_argument('--single-process', action='store_true',
+                        help='all nodes in this process, one EventsExecutor')
+    parser.add_argument('--quiet', action='store_true', help='no progress line')
+    return parser
+
+
+def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path]:
+    """The scenario, the graph's parameters and the bag folder from the command line."""
+    forever = args.duration is not None and args.duration == 0
+    scenario = load_scenario(args.scenario).with_overrides(
+        controller=args.controller, duration=None if forever else args.duration)
+    bias = None if args.bias_deg is None else angle_value(f'{args.bias_deg} deg', '--bias-deg')
+    scenario = scenario.with_imperfections(imperfect=args.imperfect, passive_bias=bias)
+    params = graph_params(scenario, mode=args.mode, run_forever=forever)
+    if args.params:
+        path = Path(args.params)
+        try:
+            text = path.read_text(encoding='utf-8')
+        except OSError as error:
+            raise ScenarioError(f'--params: cannot read {path}: {error.strerror}') from None
+        params = merged(params, read_params_yaml(text, str(path)))
+    stamp = time.strftime('%Y%m%d-%H%M%S')
+    bag = Path(args.bag) if args.bag else Path('out') / scenario.name / f'bag-{stamp}'
+    if bag.exists():
+        raise ScenarioError(f'--bag: {bag} exists already; choose a new folder')
+    if not math.isfinite(float(params[PLANT]['duration'])):
+        raise ScenarioError('--duration must be finite')
+    return scenario, params, bag
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``balancer-bringup``."""
+    args = build_parser().parse_args(argv)
+    try:
+        scenario, params, bag = prepare(args)
+    except BalancerError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 2
+    long_run = scenario.duration / scenario.control_period > 2000 and not args.quiet
+    label = f'{scenario.name} [{params[CONTROLLER]["controller"]}, {args.mode}]'
+    try:
+        result = run_graph(scenario, params, bag, single_process=args.single_process,
+                           progress=progress_printer(label) if long_run else None)
+    except BalancerError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 3
+    return report(result, scenario, str(params[CONTROLLER]['controller']))
+
+
+def report(result: RunResult, scenario: Scenario, controller: str) -> int:
+    """Metrics table and plot from the bag; the exit code."""
+    trace = result.trace
+    print(f'bag: {result.bag} ({len(trace)} steps)')
+    if len(trace):
+        print(format_table([(controller, compute_metrics(trace))]))
+        png = plot_run(trace, result.bag.parent / f'{result.bag.name}.png',
+                       title=f'{scenario.name}: {controller} (ROS graph)')
+        print(f'plot: {png}')
+    if result.fault:
+        print(f'error: {result.fault}', file=sys.stderr)
+        return 3
+    if trace.fell:
+        print(f'FELL at t = {trace.fall_time:.3f} s: {trace.fall_reason}', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,163 @@
+"""A scenario as the ROS graph's parameters: {node name: {parameter: value}}, and its YAML file.
+
+The nodes get their whole configuration from these parameters (robot, initial state, period,
+imperfections, controller and gains, command profile), so the graph runs the same loop as
+:func:`balancer_bringup_scripts.sim.simulate`. Pure: no rclpy.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import yaml
+
+from balancer_bringup_scripts.fields import ScenarioError
+from balancer_bringup_scripts.imperfections import PAPER_ENCODERS
+from balancer_bringup_scripts.profile import CommandProfile
+from balancer_bringup_scripts.reference_plan import SINE_SPACING
+from balancer_bringup_scripts.scenario import Scenario
+from balancer_control.observer import PAPER_RHO
+from balancer_plant.encoders import Encoder
+from balancer_plant.motor import ActuatorParameters
+from balancer_plant.param_tree import flatten
+
+PLANT = 'plant'
+SENSORS = 'sensors'
+CONTROLLER = 'controller'
+REFERENCE = 'reference'
+NODES = (PLANT, SENSORS, CONTROLLER, REFERENCE)
+"""Node names of the graph (also the keys of the params file)."""
+MODES = ('lockstep', 'realtime')
+COMMAND_TIMEOUT = 5.0
+"""Default bound (s, wall clock) on the plant's wait for a step's command in lockstep."""
+
+GraphParams = dict[str, dict[str, Any]]
+
+
+def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
+                 command_timeout: float = COMMAND_TIMEOUT, run_forever: bool = False,
+                 sine_spacing: float = SINE_SPACING) -> GraphParams:
+    """Every node's parameters for a run of ``scenario``; ``run_forever`` ignores its duration."""
+    if mode not in MODES:
+        raise ScenarioError(f'--mode: {mode!r} is not one of {", ".join(MODES)}')
+    imperfect = scenario.imperfections
+    period = float(scenario.control_period)
+    actuator = imperfect.actuator
+    plant: dict[str, Any] = {
+        'mode': mode, 'control_period': period,
+        'duration': 0.0 if run_forever else float(scenario.duration),
+        'substeps': int(scenario.substeps), 'delay': bool(imperfect.delay),
+        'command_timeout': float(command_timeout),
+        **floats(flatten(scenario.robot, 'robot')),
+        **floats(dict(zip(('initial.q1', 'initial.q2', 'initial.q1_dot', 'initial.q2_dot'),
+                          scenario.initial_state, strict=True))),
+        'actuator.enabled': actuator is not None,
+        **floats(flatten(actuator or ActuatorParameters(), 'actuator')),
+    }
+    sensors: dict[str, Any] = {
+        'control_period': period, 'encoders.enabled': imperfect.encoders is not None,
+        **encoder_params(imperfect.encoders),
+        'observer.enabled': imperfect.observer_rho is not None,
+        'observer.rho': float(imperfect.observer_rho or PAPER_RHO),
+    }
+    controller: dict[str, Any] = {
+        'controller': scenario.controller, 'control_period': period,
+        'velocity_command': actuator is not None,
+        **floats(flatten(scenario.controller_model, 'model')),
+        **{f'{scenario.controller}.{name}': float(value)
+           for name, value in scenario.controller_params.items()},
+    }
+    reference = {'initial': float(scenario.command.initial),
+                 'segments': segments_json(scenario.command),
+                 'sine_spacing': float(sine_spacing)}
+    return {PLANT: plant, SENSORS: sensors, CONTROLLER: controller, REFERENCE: reference}
+
+
+def floats(values: dict[str, Any]) -> dict[str, Any]:
+    """Numbers as floats (ROS double parameters refuse integers), whole counts kept as int."""
+    return {name: value if isinstance(value, (bool, str)) or name.endswith('substeps')
+            else float(value) for name, value in values.items()}
+
+
+def encoder_params(encoders: tuple[Encoder, Encoder] | None) -> dict[str, Any]:
+    """``encoders.q1.counts_per_rev`` (0 = exact), ``.gear_ratio``, ``.bias`` of both joints."""
+    out: dict[str, Any] = {}
+    for joint, encoder in zip(('q1', 'q2'), encoders or PAPER_ENCODERS, strict=True):
+        out[f'encoders.{joint}.counts_per_rev'] = int(encoder.counts_per_rev or 0)
+        out[f'encoders.{joint}.gear_ratio'] = float(encoder.gear_ratio)
+        out[f'encoders.{joint}.bias'] = float(encoder.bias)
+    return out
+
+
+def segments_json(profile: CommandProfile) -> str:
+    """The profile's segments as the JSON list of a scenario's ``command:`` (angles in rad)."""
+    items: list[dict[str, Any]] = []
+    for segment in profile.segments:
+        item: dict[str, Any] = {'at': segment.at}
+        if segment.kind == 'step':
+            item['step'] = segment.value
+        elif segment.kind == 'ramp':
+            item.update(ramp=segment.value, duration=segment.duration)
+        elif segment.kind == 'sine':
+            item.update(sine=segment.amplitude, frequency=segment.frequency,
+                        duration=segment.duration)
+        else:
+            item['points'] = [[t, value] for t, value in segment.points]
+        items.append(item)
+    return json.dumps(items)
+
+
+def nested(flat: dict[str, Any]) -> dict[str, Any]:
+    """``{'a.b': 1}`` as ``{'a': {'b': 1}}`` (the layout of ROS params files)."""
+    out: dict[str, Any] = {}
+    for name, value in flat.items():
+        *parents, leaf = name.split('.')
+        level = out
+        for part in parents:
+            level = level.setdefault(part, {})
+        level[leaf] = value
+    return out
+
+
+def params_yaml(params: GraphParams) -> str:
+    """The ROS 2 params file (``--ros-args --params-file``) of :func:`graph_params`' output."""
+    return yaml.safe_dump({node: {'ros__parameters': nested(values)}
+                           for node, values in params.items()}, sort_keys=True)
+
+
+def read_params_yaml(text: str, where: str) -> GraphParams:
+    """A params file back as flat {node: {param: value}}, for --params overrides."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ScenarioError(f'{where}: not valid YAML: {error}') from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f'{where}: expected {{node: {{ros__parameters: {{...}}}}}}')
+    out: GraphParams = {}
+    for node, body in data.items():
+        node_name = str(node).strip('/')
+        if node_name not in NODES:
+            raise ScenarioError(f'{where}: unknown node {node!r}; the graph has '
+                                f'{", ".join(NODES)}')
+        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
+            raise ScenarioError(f'{where}: {node}: expected a ros__parameters mapping')
+        out[node_name] = flat_keys(body['ros__parameters'], '')
+    return out
+
+
+def flat_keys(tree: dict[str, Any], prefix: str) -> dict[str, Any]:
+    """The inverse of :func:`nested`."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            out.update(flat_keys(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+def merged(params: GraphParams, overrides: GraphParams) -> GraphParams:
+    """``params`` with ``overrides`` laid over them node by node."""
+    return {node: {**values, **overrides.get(node, {})} for node, values in params.items()}

@@ -1,0 +1,225 @@
+"""The controller node: estimate + reference schedule -> /hip_command, /controller_state.
+
+One node class hosts the whole controller registry: the parameter ``controller`` picks the law
+(swappable while running) and every registered law's gains are parameters ``<name>.<gain>``.
+``presets.<name>`` are the console scripts (``lqr_controller``, ...) that preset ``controller``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from collections.abc import Callable
+from types import SimpleNamespace
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState as JointStateMsg
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from balancer_control.actuator_path import ActuatorPath
+from balancer_control.control_stage import ControlStage
+from balancer_control.controllers.base import Controller, ParameterSpec, Reference
+from balancer_control.reference_messages import setpoint_entry, trajectory_entry
+from balancer_control.reference_schedule import ReferenceSchedule
+from balancer_control.registry import CONTROLLERS, make_controller
+from balancer_msgs.msg import BalanceSetpoint, ControllerState, HipCommand
+from balancer_plant.errors import BalancerError, TargetError
+from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
+from balancer_plant.node_support import (
+    SCHEDULE_QOS,
+    STREAM_QOS,
+    Param,
+    ParameterTable,
+    Value,
+    joint_state,
+    run_node,
+    stamp_to_ns,
+)
+from balancer_plant.param_tree import UNITS, flatten, rebuild
+
+JOINT_NAMES = ('foot', 'hip')
+
+
+def gain_param(controller: str, spec: ParameterSpec) -> Param:
+    """A controller's ParameterSpec as the node parameter ``<controller>.<name>``."""
+    return Param(f'{controller}.{spec.name}', float(spec.default), spec.unit,
+                 f'{controller}: {spec.description}', minimum=spec.minimum,
+                 maximum=spec.maximum, exclusive_minimum=spec.exclusive_minimum,
+                 read_only=False)
+
+
+def node_params(default_controller: str) -> list[Param]:
+    """The node's parameters: the law, the period, the controller's model, every law's gains."""
+    return [
+        Param('controller', default_controller, '', 'registry name of the control law; may be '
+              'changed while running', choices=tuple(CONTROLLERS), read_only=False),
+        Param('control_period', 0.001, 's', 'control period Ts', minimum=0.0, maximum=0.1,
+              exclusive_minimum=True),
+        Param('velocity_command', False, '', 'send hip velocity commands through the actuator '
+              'path of Fig. 7 (a plant with a servo) instead of torques'),
+        *(Param(name, float(value), UNITS.get(name.rsplit('.', 1)[-1], ''),
+                f"controller's robot model: {name}")
+          for name, value in flatten(TABLE1_SIMULATOR, 'model').items()),
+        *(gain_param(name, spec) for name, cls in CONTROLLERS.items() for spec in cls.parameters),
+    ]
+
+
+class ControllerNode(Node):
+    """Owns a ControlStage and a ReferenceSchedule; answers each estimate with one command."""
+
+    def __init__(self, name: str = 'controller', default_controller: str = 'angular_momentum',
+                 **kwargs: object) -> None:
+        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        self.schedule = ReferenceSchedule()
+        self.reference: Reference | None = None
+        self.now = 0.0
+        self.table = ParameterTable(self, node_params(default_controller), check=self._check,
+                                    on_change=self._changed)
+        p = self.table
+        self.model = RobotModel(rebuild(RobotParameters, p.values, 'model'))
+        self.period = float(p['control_period'])
+        self.period_ns = round(self.period * 1e9)
+        path = ActuatorPath(self.model, self.period) if p['velocity_command'] else None
+        self.stage = ControlStage(self._build(p.values), path)
+        self.mode = HipCommand.MODE_VELOCITY if path is not None else HipCommand.MODE_TORQUE
+        self.q1_target = math.nan
+        self._warned: set[str] = set()
+        self.command_pub = self.create_publisher(HipCommand, '/hip_command', STREAM_QOS)
+        self.state_pub = self.create_publisher(ControllerState, '/controller_state', STREAM_QOS)
+        self.reference_pub = self.create_publisher(JointStateMsg, '/joint_states/reference',
+                                                   STREAM_QOS)
+        self.create_subscription(JointStateMsg, '/joint_states/estimated', self._on_estimate,
+                                 STREAM_QOS)
+        self.create_subscription(BalanceSetpoint, '/balance_setpoint', self._on_setpoint,
+                                 SCHEDULE_QOS)
+        self.create_subscription(JointTrajectory, '/hip_trajectory', self._on_trajectory,
+                                 SCHEDULE_QOS)
+        self.create_service(Trigger, '~/reference_status', self._on_status)
+
+    # --- parameters -----------------------------------------------------------------------
+    def _build(self, values: dict[str, Value]) -> Controller:
+        """The controller the values name, with its gains, retargeted to the present reference."""
+        name = str(values['controller'])
+        prefix = f'{name}.'
+        gains = {key[len(prefix):]: value for key, value in values.items()
+                 if key.startswith(prefix)}
+        model = getattr(self, 'model', None) or RobotModel(rebuild(RobotParameters, values,
+                                                                   'model'))
+        controller = make_controller(name, model, gains)
+        controller.period = float(values['control_period'])
+        if self.reference is not None:
+            controller.set_reference(self.reference)
+        return controller
+
+    def _check(self, values: dict[str, Value]) -> str:
+        """Refuse a law or gains that cannot be built or cannot take the present reference."""
+        try:
+            self._build(values)
+        except BalancerError as error:
+            return str(error)
+        return ''
+
+    def _changed(self, changed: dict[str, Value]) -> None:
+        active = str(self.table['controller'])
+        if 'controller' in changed or any(k.startswith(f'{active}.') for k in changed):
+            self.stage = ControlStage(self._build(self.table.values), self.stage.actuator_path)
+            self.get_logger().info(f'controller now {active} '
+                                   f'{self.stage.controller.params} from t = {self.now:.3f} s')
+
+    # --- the reference --------------------------------------------------------------------
+    def _on_setpoint(self, message: BalanceSetpoint) -> None:
+        self._add(lambda: setpoint_entry(message, self.now), 'setpoint')
+
+    def _on_trajectory(self, message: JointTrajectory) -> None:
+        self._add(lambda: trajectory_entry(message, self.now), 'trajectory')
+
+    def _add(self, make: Callable[[], object], kind: str) -> None:
+        try:
+            entry = make()
+            self.schedule.add(entry)  # type: ignore[arg-type]
+        except BalancerError as error:
+            self.get_logger().error(f'refused {kind}: {error} (keeping the previous reference)')
+
+    def _on_status(self, _request: Trigger.Request, response: Trigger.Response
+                   ) -> Trigger.Response:
+        setpoints, trajectories = self.schedule.counts()
+        response.success = len(self.schedule) > 0
+        response.message = json.dumps({'setpoints': setpoints, 'trajectories': trajectories,
+                                       'controller': self.table['controller']})
+        return response
+
+    # --- one control step -----------------------------------------------------------------
+    def _on_estimate(self, message: JointStateMsg) -> None:
+        ns = stamp_to_ns(message.header.stamp)
+        k = round(ns / self.period_ns)
+        self.now = t = k * self.period
+        sample = self.schedule.sample(t)
+        if sample is None:
+            self._warn_once('no reference yet: waiting for /balance_setpoint or /hip_trajectory')
+            return
+        if sample != self.reference:
+            try:
+                self.stage.set_reference(sample)
+                self.reference = sample
+                self.q1_target = self.model.balanced_q1(sample.q2)
+            except TargetError as error:
+                self._warn_once(f't = {t:.3f} s: refused reference: {error}')
+            if self.reference is None:
+                return
+        names = list(message.name)
+        i, j = names.index(JOINT_NAMES[0]), names.index(JOINT_NAMES[1])
+        pos, vel = message.position, message.velocity
+        estimate = JointState(pos[i], pos[j], vel[i], vel[j])
+        output = self.stage.step(estimate)
+        reference = self.reference
+        self.reference_pub.publish(joint_state(ns, JOINT_NAMES[1:], (reference.q2,),
+                                               (reference.q2_dot,)))
+        self.state_pub.publish(self._state(message, estimate, output.torque, k))
+        command = HipCommand(mode=self.mode, value=float(output.command), step=k)
+        command.header.stamp = message.header.stamp
+        self.command_pub.publish(command)
+
+    def _state(self, message: JointStateMsg, estimate: JointState, torque: float,
+               k: int) -> ControllerState:
+        model, controller, reference = self.model, self.stage.controller, self.reference
+        assert reference is not None
+        report = controller.report()
+        state = ControllerState(
+            controller=controller.name, angular_momentum=model.angular_momentum(estimate),
+            angular_momentum_ref=report.get('L_ref', model.balanced_angular_momentum(
+                reference.q2, reference.q2_dot)),
+            com_x=model.com_x(estimate.q1, estimate.q2), com_x_rate=model.com_x_rate(estimate),
+            q1_target=self.q1_target, q2_target=reference.q2, torque=float(torque),
+            gains=[float(v) for v in report.values()], gain_names=list(report), step=k)
+        state.header.stamp = message.header.stamp
+        return state
+
+    def _warn_once(self, text: str) -> None:
+        if text not in self._warned:
+            self._warned.add(text)
+            self.get_logger().warning(text)
+
+
+def main(argv: list[str] | None = None, default_controller: str = 'angular_momentum') -> int:
+    """Run the controller node until shut down."""
+    def build(_: argparse.Namespace) -> Node:
+        return ControllerNode(default_controller=default_controller)
+    return run_node(build, f'The 2D balancer controller node (default law '
+                    f'{default_controller}).', argv)
+
+
+def _preset(name: str) -> Callable[[], int]:
+    def run() -> int:
+        return main(default_controller=name)
+    run.__doc__ = f'Run the controller node with controller:={name}.'
+    return run
+
+
+presets = SimpleNamespace(**{name: _preset(name) for name in CONTROLLERS})
+"""One main() per registered law: console scripts ``<name>_controller`` point here."""
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

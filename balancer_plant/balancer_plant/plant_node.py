@@ -1,0 +1,307 @@
+"""The plant node: the true robot, actuator and delay as a PlantStage, stepped by /hip_command.
+
+Lockstep (default): publishes /clock and /joint_states of step k, then integrates step k only when
+the /hip_command (and /joint_states/reference) answering step k has arrived; a bounded wait names
+the missing input. Real-time: steps on the wall clock with the latest command, counting late and
+missing ones. Starts stepping when its ``~/start`` service is called (std_srvs/Trigger).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import asdict
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState as JointStateMsg
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+from balancer_msgs.msg import HipCommand, PlantStatus
+from balancer_plant.actuated_plant import ServoPlant
+from balancer_plant.errors import BalancerError, TargetError
+from balancer_plant.fall import fall_reason
+from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
+from balancer_plant.motor import ActuatorParameters
+from balancer_plant.node_support import (
+    STREAM_QOS,
+    Param,
+    ParameterTable,
+    Value,
+    joint_state,
+    run_node,
+    stamp,
+    stamp_to_ns,
+)
+from balancer_plant.param_tree import UNITS, flatten, rebuild
+from balancer_plant.plant_stage import DrivenPlant, PlantStage, TorqueSource
+
+JOINT_NAMES = ('foot', 'hip')
+"""sensor_msgs/JointState names of q1 and q2 (as balancer_bringup_scripts.topics.JOINT_NAMES)."""
+_UPRIGHT_Q1 = RobotModel(TABLE1_SIMULATOR).balanced_q1(0.0)
+
+
+def _dataclass_params(values: dict[str, Value], what: str) -> list[Param]:
+    """One read-only parameter per flattened dataclass field."""
+    return [Param(name, float(value) if not name.endswith('substeps') else int(value),
+                  UNITS.get(name.rsplit('.', 1)[-1], ''), f'{what}: {name}', read_only=True)
+            for name, value in values.items()]
+
+
+PARAMS: list[Param] = [
+    Param('mode', 'lockstep', '', 'lockstep: step when the command arrives; realtime: step on '
+          'the wall clock with the latest command', choices=('lockstep', 'realtime')),
+    Param('control_period', 0.001, 's', 'control period Ts = the plant step', minimum=0.0,
+          maximum=0.1, exclusive_minimum=True),
+    Param('duration', 0.0, 's', 'simulated time of the run; 0 runs until stopped', minimum=0.0),
+    Param('substeps', 1, '1', 'RK4 steps per control period (ideal torque source)', minimum=1,
+          maximum=1000),
+    Param('delay', False, '', 'one-period computation delay of Sect. 7.2 i'),
+    Param('command_timeout', 5.0, 's', 'lockstep: wall-clock wait for a step\'s command before '
+          'the plant reports the missing input and stops', minimum=0.0, exclusive_minimum=True,
+          maximum=3600.0, read_only=False),
+    Param('marker_every', 20, '1', 'publish /robot_markers every this many steps', minimum=1,
+          maximum=1_000_000, read_only=False),
+    Param('initial.q1', _UPRIGHT_Q1, 'rad', 'initial passive-joint angle from the ground'),
+    Param('initial.q2', 0.0, 'rad', 'initial hip angle'),
+    Param('initial.q1_dot', 0.0, 'rad/s', 'initial passive-joint velocity'),
+    Param('initial.q2_dot', 0.0, 'rad/s', 'initial hip velocity'),
+    Param('actuator.enabled', False, '', 'DC motor + gearbox + PI velocity servo of Sect. 7.2 v '
+          '(the command is then a hip velocity)'),
+    *_dataclass_params(flatten(TABLE1_SIMULATOR, 'robot'), 'true robot, Table 1'),
+    *_dataclass_params(flatten(ActuatorParameters(), 'actuator'), 'actuator, Table 2'),
+]
+
+
+class PlantNode(Node):
+    """Owns the PlantStage; publishes /clock, /joint_states, /plant_status, /robot_markers."""
+
+    def __init__(self, name: str = 'plant', **kwargs: object) -> None:
+        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        self.table = ParameterTable(self, PARAMS, check=self._check)
+        p = self.table
+        self.stage = build_plant(p.values)
+        self.model = self.stage.model
+        self.period = float(p['control_period'])
+        self.lockstep = p['mode'] == 'lockstep'
+        duration = float(p['duration'])
+        self.samples = round(duration / self.period) + 1 if duration > 0 else math.inf
+        self.velocity_mode = bool(p['actuator.enabled'])
+        self.k = 0
+        self.phase = 'waiting'
+        self.command: HipCommand | None = None
+        self.reference_ns = -1
+        self.q2_reference = math.nan
+        self.q1_reference = math.nan
+        self.late = self.missing = 0
+        self._applied = 0.0
+        """Hip torque applied over the last step (N m): the effort of /joint_states."""
+        self.waiting_since = time.monotonic()
+        self.clock_pub = self.create_publisher(Clock, '/clock', STREAM_QOS)
+        self.joint_pub = self.create_publisher(JointStateMsg, '/joint_states', STREAM_QOS)
+        self.status_pub = self.create_publisher(PlantStatus, '/plant_status', STREAM_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, '/robot_markers', 10)
+        self.create_subscription(HipCommand, '/hip_command', self._on_command, STREAM_QOS)
+        self.create_subscription(JointStateMsg, '/joint_states/reference', self._on_reference,
+                                 STREAM_QOS)
+        self.create_service(Trigger, '~/start', self._on_start)
+        self._hold = self.stage.plant.hold_command()
+        self.ticker = None
+        self.watchdog = self.create_timer(0.05, self._watch)
+
+    @staticmethod
+    def _check(values: dict[str, Value]) -> str:
+        """The robot, actuator and initial state must build a plant."""
+        try:
+            build_plant(values)
+        except BalancerError as error:
+            return str(error)
+        return ''
+
+    # --- stepping -------------------------------------------------------------------------
+    def _on_start(self, _request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        if self.phase != 'waiting':
+            response.success, response.message = False, f'already {self.phase}'
+            return response
+        self.phase = 'running'
+        response.success, response.message = True, f'{self.get_parameter("mode").value} run'
+        self.get_logger().info(f'starting ({response.message}, {self.samples} steps)')
+        self._publish_sample()
+        if not self.lockstep:
+            self.ticker = self.create_timer(self.period, self._tick)
+        return response
+
+    def _t(self, k: int) -> tuple[float, int]:
+        t = k * self.period
+        return t, round(t * 1e9)
+
+    def _publish_sample(self) -> None:
+        """Step k's state: fall check, then /clock, /joint_states (and markers)."""
+        if self.k >= self.samples:
+            self.phase = 'done'
+            self.get_logger().info(f'run complete: {self.k} steps; late commands {self.late}, '
+                                   f'missing commands {self.missing}')
+            return
+        state = self.stage.state
+        t, ns = self._t(self.k)
+        reason = fall_reason(self.model, state)
+        if reason:
+            self.phase = 'done'
+            self.get_logger().warning(f'fell at t = {t:.3f} s: {reason}')
+            self.status_pub.publish(self._status(ns, fallen=reason))
+            return
+        self.clock_pub.publish(Clock(clock=stamp(ns)))
+        self.joint_pub.publish(joint_state(ns, JOINT_NAMES, state[:2], state[2:],
+                                           (0.0, self._applied)))
+        if self.k % int(self.table['marker_every']) == 0:
+            self.marker_pub.publish(robot_markers(self.model, state, stamp(ns)))
+        self.waiting_since = time.monotonic()
+
+    def _on_reference(self, message: JointStateMsg) -> None:
+        if 'hip' in message.name and message.position:
+            self.reference_ns = stamp_to_ns(message.header.stamp)
+            q2 = float(message.position[list(message.name).index('hip')])
+            if q2 != self.q2_reference:
+                self.q2_reference = q2
+                try:
+                    self.q1_reference = self.model.balanced_q1(q2)
+                except TargetError:
+                    self.q1_reference = math.nan
+        if self.lockstep:
+            self._try_advance()
+
+    def _on_command(self, message: HipCommand) -> None:
+        if message.step < self.k and self.phase == 'running':
+            self.late += 1
+        self.command = message
+        if self.lockstep:
+            self._try_advance()
+
+    def _try_advance(self) -> None:
+        command = self.command
+        _, ns = self._t(self.k)
+        if (self.phase != 'running' or command is None or command.step != self.k
+                or self.reference_ns != ns):
+            return
+        self._advance(command)
+
+    def _tick(self) -> None:
+        if self.phase != 'running':
+            return
+        command = self.command
+        if command is None or command.step != self.k:
+            self.missing += 1
+        self._advance(command)
+
+    def _advance(self, command: HipCommand | None) -> None:
+        expected = HipCommand.MODE_VELOCITY if self.velocity_mode else HipCommand.MODE_TORQUE
+        if command is not None and command.mode != expected:
+            kind = 'velocity' if self.velocity_mode else 'torque'
+            self._fault(f'/hip_command mode {command.mode} but this plant takes {kind} '
+                        f'commands (set velocity_command on the controller to match)')
+            return
+        value = self._hold if command is None else float(command.value)
+        record = self.stage.advance(value, self.period)
+        _, ns = self._t(self.k)
+        self._applied = record.hip_torque
+        self.status_pub.publish(self._status(ns, record=record))
+        self.k += 1
+        self._publish_sample()
+
+    def _status(self, ns: int, *, record: object | None = None, fallen: str = '',
+                fault: str = '') -> PlantStatus:
+        values = asdict(record) if record is not None else {}  # type: ignore[call-overload]
+        message = PlantStatus(
+            sim_time=self.k * self.period, step=self.k, motor_voltage=float(values.get('voltage', 0.0)),
+            motor_current=float(values.get('current', 0.0)),
+            servo_saturated=bool(values.get('saturated', False)), fallen=bool(fallen),
+            fall_reason=fallen, hip_torque=float(values.get('hip_torque', 0.0)),
+            q1_reference=self.q1_reference, late_commands=self.late,
+            missing_commands=self.missing, fault=fault)
+        message.header.stamp = stamp(ns)
+        return message
+
+    # --- the bounded wait -----------------------------------------------------------------
+    def _watch(self) -> None:
+        if self.phase != 'running' or not self.lockstep:
+            return
+        timeout = float(self.table['command_timeout'])
+        if time.monotonic() - self.waiting_since <= timeout:
+            return
+        t, _ = self._t(self.k)
+        if self.command is None or self.command.step != self.k:
+            missing = '/hip_command'
+            hint = (f'{self.count_publishers("/hip_command")} publisher(s) of /hip_command, '
+                    f'{self.count_subscribers("/joint_states")} subscriber(s) of /joint_states')
+        else:
+            missing = '/joint_states/reference'
+            hint = f'{self.count_publishers(missing)} publisher(s) of {missing}'
+        self._fault(f'no {missing} for step {self.k} (t = {t:.3f} s) within {timeout:g} s: '
+                    f'{hint}; is the controller (or sensor) node running?')
+
+    def _fault(self, reason: str) -> None:
+        self.phase = 'fault'
+        self.get_logger().error(reason)
+        _, ns = self._t(self.k)
+        self.status_pub.publish(self._status(ns, fault=reason))
+
+    def destroy_node(self) -> None:
+        """Log the real-time counts once more on the way out."""
+        if not self.lockstep:
+            self.get_logger().info(f'stopped at step {self.k}: late commands {self.late}, '
+                                   f'missing commands {self.missing}')
+        super().destroy_node()
+
+
+def build_plant(values: dict[str, Value]) -> PlantStage:
+    """The PlantStage the parameters describe (as sim.build_stages builds it)."""
+    robot = rebuild(RobotParameters, values, 'robot')
+    state = JointState(*(float(values[f'initial.{n}']) for n in ('q1', 'q2', 'q1_dot',
+                                                                  'q2_dot')))
+    plant: DrivenPlant
+    if values['actuator.enabled']:
+        plant = ServoPlant(robot, rebuild(ActuatorParameters, values, 'actuator'), state)
+    else:
+        plant = TorqueSource(RobotModel(robot), state, int(values['substeps']))
+    return PlantStage(plant, delay=bool(values['delay']))
+
+
+def robot_markers(model: RobotModel, state: JointState, when: object) -> MarkerArray:
+    """Links, joints, CoM and ground in frame 'world'; the robot's plane is world x-z (z up)."""
+    foot, hip, tip = model.joint_positions(state.q1, state.q2)
+    com = (model.com_x(state.q1, state.q2), model.com_y(state.q1, state.q2))
+    markers = []
+    specs = ((Marker.LINE_STRIP, (foot, hip, tip), 0.02, (0.2, 0.4, 0.9)),
+             (Marker.SPHERE_LIST, (foot, hip), 0.05, (0.1, 0.1, 0.1)),
+             (Marker.SPHERE, (com,), 0.06, (0.9, 0.2, 0.2)),
+             (Marker.LINE_LIST, ((-1.0, 0.0), (1.0, 0.0)), 0.01, (0.3, 0.6, 0.3)))
+    for index, (kind, points, size, rgb) in enumerate(specs):
+        marker = Marker(ns='balancer', id=index, type=kind, action=Marker.ADD)
+        marker.header.frame_id = 'world'
+        marker.header.stamp = when
+        marker.scale.x = marker.scale.y = marker.scale.z = size
+        marker.color.r, marker.color.g, marker.color.b, marker.color.a = (*rgb, 1.0)
+        marker.pose.orientation.w = 1.0
+        if kind == Marker.SPHERE:
+            marker.pose.position.x, marker.pose.position.z = points[0]
+        else:
+            for x, y in points:
+                point = type(marker.pose.position)()
+                point.x, point.z = x, y
+                marker.points.append(point)
+        markers.append(marker)
+    return MarkerArray(markers=markers)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the plant node until shut down."""
+    def build(_: argparse.Namespace) -> Node:
+        return PlantNode()
+    return run_node(build, 'The 2D balancer plant node.', argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
