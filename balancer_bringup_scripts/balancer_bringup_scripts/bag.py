@@ -10,6 +10,7 @@ Pure Python (rosbags), no rclpy.
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
 from collections.abc import Iterator
@@ -135,7 +136,8 @@ def write_trace_bag(trace: Trace, folder: Path) -> Path:
                 for topic, msgtype in TOPIC_TYPES.items()}
             start = stamp_ns(float(trace.t[0])) if len(trace) else 0
             run_info = store.types[TOPIC_TYPES[RUN_INFO]](data=info)
-            for topic, ns, message in [(RUN_INFO, start, run_info), *row_messages(trace, store)]:
+            rows = itertools.chain([(RUN_INFO, start, run_info)], row_messages(trace, store))
+            for topic, ns, message in rows:  # streamed: memory stays flat with the length
                 writer.write(connections[topic], ns,
                              store.serialize_cdr(message, TOPIC_TYPES[topic]))
     except (WriterError, OSError) as error:
