@@ -6,6 +6,7 @@ Units: SI at the motor shaft for the motor (rad/s, N m, V, A); the servo works i
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -44,9 +45,9 @@ class MotorParameters:
                          exclusive_minimum=True)
         check_number('motor.rotor_inertia', self.rotor_inertia, minimum=0.0)
 
-    @property
+    @functools.cached_property
     def back_emf_constant(self) -> float:
-        """K_e of eq (27) (V s/rad)."""
+        """K_e of eq (27) (V s/rad); computed once, it is read several times per substep."""
         return back_emf_constant(self.speed_constant_rpm_per_v)
 
     @property
