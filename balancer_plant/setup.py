@@ -17,5 +17,7 @@ setup(
     description='2D balancer plant: model, integrator, motor, servo, encoders',
     license='Apache-2.0',
     python_requires='>=3.10',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': [
+        'plant_node = balancer_plant.plant_node:main',
+    ]},
 )

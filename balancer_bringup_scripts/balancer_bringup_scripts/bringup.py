@@ -11,6 +11,7 @@ went missing).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -25,10 +26,10 @@ from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
-from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from balancer_bringup_scripts.bag import read_trace_bag, run_info_json
@@ -123,10 +124,8 @@ class Children:
                 process.send_signal(sig)
             deadline = time.monotonic() + wait
             for process in alive:
-                try:
+                with contextlib.suppress(subprocess.TimeoutExpired):
                     process.wait(max(deadline - time.monotonic(), 0.01))
-                except subprocess.TimeoutExpired:
-                    pass
 
 
 class Graph:

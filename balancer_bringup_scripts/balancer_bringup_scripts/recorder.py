@@ -1,4 +1,4 @@
-"""The bringup's recorder: raw subscriptions to every graph topic, CDR bytes into a rosbag2 MCAP bag.
+"""The bringup's recorder: raw subscriptions to every graph topic, CDR bytes into an MCAP bag.
 
 Lives in the bringup process (a separate recorder process costs throughput on 2 cores). Log times
 are the sim time of the latest /clock; read_trace_bag uses the header stamps, as for any bag.

@@ -215,7 +215,8 @@ class PlantNode(Node):
                 fault: str = '') -> PlantStatus:
         values = asdict(record) if record is not None else {}  # type: ignore[call-overload]
         message = PlantStatus(
-            sim_time=self.k * self.period, step=self.k, motor_voltage=float(values.get('voltage', 0.0)),
+            sim_time=self.k * self.period, step=self.k,
+            motor_voltage=float(values.get('voltage', 0.0)),
             motor_current=float(values.get('current', 0.0)),
             servo_saturated=bool(values.get('saturated', False)), fallen=bool(fallen),
             fall_reason=fallen, hip_torque=float(values.get('hip_torque', 0.0)),

@@ -1,0 +1,234 @@
+"""``balancer-cmd``: drive a running balancer graph without ros2cli.
+
+Setpoints and trajectories take effect at once (stamp zero: the controller's present time);
+parameters go through the node's SetParameters service and a refusal prints the node's reason.
+Exit code 0, 1 if the graph is not there or refused, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import rclpy
+import rclpy.duration
+import rclpy.task
+import yaml
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState as JointStateMsg
+from trajectory_msgs.msg import JointTrajectory
+
+from balancer_bringup_scripts.cli_sim import cli_angle
+from balancer_bringup_scripts.fields import ScenarioError
+from balancer_bringup_scripts.graph_params import CONTROLLER
+from balancer_bringup_scripts.profile import CommandProfile, Segment
+from balancer_bringup_scripts.reference_plan import profile_entries
+from balancer_control.reference_messages import entry_message
+from balancer_control.reference_schedule import (
+    Entry,
+    Trajectory,
+    TrajectoryPoint,
+    check_setpoint,
+    check_trajectory,
+)
+from balancer_control.registry import controller_class
+from balancer_msgs.msg import BalanceSetpoint
+from balancer_plant.errors import BalancerError
+from balancer_plant.node_support import SCHEDULE_QOS, STREAM_QOS
+
+TIMEOUT = 5.0
+"""Seconds to wait for the graph (a subscriber, a service, the present reference)."""
+
+
+class GraphMissingError(BalancerError):
+    """The running graph (a node, a topic) is not there, or it refused the request."""
+
+
+def positive(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    value = float(text)
+    if not value > 0 or value == float('inf'):
+        raise argparse.ArgumentTypeError(f'expected a positive number of seconds, got {text}')
+    return value
+
+
+def trajectory_from_file(path: Path) -> Trajectory:
+    """A trajectory file: {joint_names: [hip], points: [{time_from_start, positions, ...}]}."""
+    try:
+        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except (OSError, yaml.YAMLError) as error:
+        raise ScenarioError(f'--file {path}: cannot read: {error}') from None
+    if not isinstance(data, dict) or not isinstance(data.get('points'), list):
+        raise ScenarioError(f'--file {path}: expected a mapping with joint_names and points')
+    points = data['points']
+    try:
+        return check_trajectory(0.0, data.get('joint_names', []),
+                                [float(p['time_from_start']) for p in points],
+                                [p['positions'] for p in points],
+                                [p.get('velocities', []) for p in points],
+                                [p.get('accelerations', []) for p in points])
+    except (KeyError, TypeError, ValueError) as error:
+        raise ScenarioError(f'--file {path}: malformed point ({error})') from None
+
+
+def present_reference(node: Node) -> float:
+    """The q2d the controller follows now, from /joint_states/reference."""
+    seen: list[float] = []
+
+    def keep(message: JointStateMsg) -> None:
+        if 'hip' in message.name:
+            seen.append(float(message.position[list(message.name).index('hip')]))
+    node.create_subscription(JointStateMsg, '/joint_states/reference', keep, STREAM_QOS)
+    rclpy.spin_until_future_complete(node, _until(node, lambda: bool(seen)), timeout_sec=TIMEOUT)
+    if not seen:
+        raise GraphMissingError('no /joint_states/reference within 5 s: is the graph running?')
+    return seen[-1]
+
+
+def _until(node: Node, condition: Any) -> Any:
+    """A future completed by a timer once ``condition()`` holds."""
+    future = rclpy.task.Future()
+    node.create_timer(0.02, lambda: future.set_result(True)
+                      if condition() and not future.done() else None)
+    return future
+
+
+def send(node: Node, entry: Entry) -> None:
+    """Publish a setpoint or trajectory once the controller subscribes; wait for delivery."""
+    message = entry_message(entry)
+    kind, topic = ((BalanceSetpoint, '/balance_setpoint') if isinstance(message, BalanceSetpoint)
+                   else (JointTrajectory, '/hip_trajectory'))
+    publisher = node.create_publisher(kind, topic, SCHEDULE_QOS)
+    rclpy.spin_until_future_complete(node, _until(
+        node, lambda: publisher.get_subscription_count() > 0), timeout_sec=TIMEOUT)
+    if publisher.get_subscription_count() == 0:
+        raise GraphMissingError(f'nobody subscribes to {topic}: is the controller running?')
+    publisher.publish(message)
+    publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=TIMEOUT))
+    print(f'sent {topic}')
+
+
+def set_parameter(node: Node, target: str, name: str, value: Any) -> None:
+    """Set one parameter through the node's SetParameters service; refusal -> its reason."""
+    client = AsyncParameterClient(node, target)
+    if not client.wait_for_services(timeout_sec=TIMEOUT):
+        raise GraphMissingError(f'no node {target!r} answers parameter requests')
+    future = client.set_parameters([Parameter(name, value=value)])
+    rclpy.spin_until_future_complete(node, future, timeout_sec=TIMEOUT)
+    if not future.done():
+        raise GraphMissingError(f'{target} did not answer within {TIMEOUT:g} s')
+    (result,) = future.result().results
+    if not result.successful:
+        raise ParameterRefusedError(f'{target} refused {name} = {value!r}: {result.reason}')
+    print(f'{target}: {name} = {value!r}')
+
+
+class ParameterRefusedError(BalancerError):
+    """A node refused a parameter value; the message carries its reason (exit code 2)."""
+
+
+def parameter_value(text: str) -> Any:
+    """A parameter value typed on the command line: YAML scalar (1, 1.5, true, text)."""
+    value = yaml.safe_load(text)
+    if isinstance(value, (list, dict)) or value is None:
+        raise ScenarioError(f'parameter value must be a number, true/false or text, got {text!r}')
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line, one sub-command per job."""
+    parser = argparse.ArgumentParser(prog='balancer-cmd', description=__doc__.split('\n')[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+    setpoint = sub.add_parser('setpoint', help='hold a hip angle (rad, or -90deg)')
+    setpoint.add_argument('q2d')
+    trajectory = sub.add_parser('trajectory', help='follow a hip trajectory')
+    kind = trajectory.add_mutually_exclusive_group(required=True)
+    kind.add_argument('--ramp', metavar='TO', help='ramp to this angle over --duration')
+    kind.add_argument('--sine', metavar='AMP', help='a sine of this amplitude about the present '
+                      'reference, for --duration at --frequency')
+    kind.add_argument('--file', type=Path, help='YAML: joint_names, points (time_from_start, '
+                      'positions, velocities, accelerations)')
+    trajectory.add_argument('--duration', type=positive)
+    trajectory.add_argument('--frequency', type=positive)
+    controller = sub.add_parser('controller', help='swap the control law while running')
+    controller.add_argument('name')
+    param = sub.add_parser('param', help='set a node parameter')
+    param.add_argument('node')
+    param.add_argument('name')
+    param.add_argument('value')
+    return parser
+
+
+def entry_from_args(args: argparse.Namespace, node_factory: Any) -> Entry:
+    """The setpoint or trajectory the command line asks for, checked."""
+    if args.command == 'setpoint':
+        return check_setpoint(0.0, cli_angle(args.q2d, 'q2d'))
+    if args.file is not None:
+        return trajectory_from_file(args.file)
+    if args.duration is None:
+        raise ScenarioError('--duration is required with --ramp and --sine')
+    if args.ramp is not None:
+        to = cli_angle(args.ramp, '--ramp')
+        return check_trajectory(0.0, ['hip'], [args.duration], [[to]])
+    if args.frequency is None:
+        raise ScenarioError('--frequency is required with --sine')
+    amplitude = cli_angle(args.sine, '--sine')
+    check_setpoint(0.0, amplitude)
+    center = present_reference(node_factory())
+    profile = CommandProfile(center, [Segment('sine', 0.0, amplitude=amplitude,
+                                              frequency=args.frequency,
+                                              duration=args.duration)])
+    (sine,) = profile_entries(profile)
+    assert isinstance(sine, Trajectory)
+    return check_trajectory(0.0, ['hip'], [p.time for p in sine.points],
+                            *_columns(sine.points))
+
+
+def _columns(points: Sequence[TrajectoryPoint]) -> tuple[list[list[float]], ...]:
+    return ([[p.position] for p in points], [[p.velocity or 0.0] for p in points],
+            [[p.acceleration or 0.0] for p in points])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``balancer-cmd``."""
+    args = build_parser().parse_args(argv)
+    rclpy.init()
+    node: Node | None = None
+
+    def make_node() -> Node:
+        nonlocal node
+        if node is None:
+            node = Node('balancer_cmd')
+        return node
+    try:
+        if args.command in ('setpoint', 'trajectory'):
+            entry = entry_from_args(args, make_node)
+            send(make_node(), entry)
+        elif args.command == 'controller':
+            controller_class(args.name)
+            set_parameter(make_node(), CONTROLLER, 'controller', args.name)
+        else:
+            set_parameter(make_node(), args.node.strip('/'), args.name,
+                          parameter_value(args.value))
+    except GraphMissingError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 1
+    except BalancerError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
