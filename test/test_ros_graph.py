@@ -1,0 +1,221 @@
+"""The ROS graph: lockstep runs equal the offline simulator, swaps, parameters, faults, shutdown.
+
+Starts rclpy, so it runs only inside the loopback-only network namespace of ``make test``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+if [name for _, name in socket.if_nameindex()] != ['lo'] or os.environ.get(
+        'ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':
+    pytest.skip('starts rclpy: run inside `unshare -n` with ROS_AUTOMATIC_DISCOVERY_RANGE='
+                'LOCALHOST (make test does)', allow_module_level=True)
+
+import rclpy
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.context import Context
+from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
+
+from balancer_bringup_scripts.bag import read_trace_bag
+from balancer_bringup_scripts.bringup import Graph, describe, run_graph
+from balancer_bringup_scripts.graph_params import CONTROLLER, PLANT, graph_params, params_yaml
+from balancer_bringup_scripts.metrics import compute_metrics
+from balancer_bringup_scripts.scenario import Scenario, load_scenario
+from balancer_bringup_scripts.sim import simulate
+from balancer_bringup_scripts.trace import SERIES, Trace
+from balancer_control.controller_node import ControllerNode
+from balancer_plant.plant_node import PlantNode
+
+pytestmark = pytest.mark.ros
+TOLERANCE = 1e-9
+
+
+def shm_files() -> set[str]:
+    """Fast DDS shared-memory files now present."""
+    return {p.name for p in Path('/dev/shm').glob('fastrtps_*')}
+
+
+def assert_equal_traces(ros: Trace, offline: Trace) -> None:
+    assert len(ros) == len(offline)
+    for name, _, _ in SERIES:
+        np.testing.assert_allclose(getattr(ros, name), getattr(offline, name), rtol=0,
+                                   atol=TOLERANCE, err_msg=name)
+    assert compute_metrics(ros) == pytest.approx(compute_metrics(offline), abs=1e-6)
+    assert ros.fell == offline.fell
+
+
+def short(name: str, duration: float, **imperfect: Any) -> Scenario:
+    return load_scenario(name).with_overrides(duration=duration).with_imperfections(**imperfect)
+
+
+def test_separate_processes_lockstep_equals_offline_and_leaves_nothing(tmp_path: Path) -> None:
+    before = shm_files()
+    scenario = short('straighten', 2.0)
+    result = run_graph(scenario, graph_params(scenario), tmp_path / 'bag', single_process=False)
+    assert result.fault == ''
+    assert_equal_traces(result.trace, simulate(scenario))
+    (mcap_file,) = (tmp_path / 'bag').glob('*.mcap')  # the second reader: mcap + ros2 decoder
+    with mcap_file.open('rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        steps = [m.step for _, c, _, m in reader.iter_decoded_messages(topics=['/hip_command'])]
+    assert steps == list(range(len(result.trace)))
+    assert shm_files() <= before  # every node removed its shared-memory files
+    children = subprocess.run(['pgrep', '-P', str(os.getpid())], capture_output=True, text=True)
+    assert children.stdout.strip() == ''
+
+
+def test_single_process_imperfect_lockstep_equals_offline(tmp_path: Path) -> None:
+    scenario = short('straighten', 1.5, imperfect=True, passive_bias=math.radians(1.0))
+    result = run_graph(scenario, graph_params(scenario), tmp_path / 'bag', single_process=True)
+    assert result.fault == ''
+    assert result.trace.voltage.max() > 0.0  # the servo really ran
+    assert_equal_traces(result.trace, simulate(scenario))
+
+
+def graph_in_process(tmp_path: Path, scenario: Scenario, **plant: Any) -> Graph:
+    params = graph_params(scenario)
+    params[PLANT].update(plant)
+    graph = Graph(scenario, params, tmp_path / 'bag', single_process=True, work=tmp_path)
+    graph.start_nodes()
+    graph.connect()
+    return graph
+
+
+def node_of(graph: Graph, cls: type[Any]) -> Any:
+    return next(node for node in graph.nodes if isinstance(node, cls))
+
+
+def test_swapping_the_controller_mid_run(tmp_path: Path) -> None:
+    scenario = short('straighten', 3.0)
+    graph = graph_in_process(tmp_path, scenario)
+    try:
+        graph.start()
+        graph.wait_for(lambda: graph.recorder.counts['/plant_status'] >= 1000, 60, 'step 1000')
+        controller = node_of(graph, ControllerNode)
+        (result,) = controller.set_parameters([Parameter('controller', value='lqr')])
+        assert result.successful, result.reason
+        assert graph.run(None) == ''
+        graph.drain()
+    finally:
+        graph.close(describe(scenario, graph.recorder, 'angular_momentum'))
+    trace = read_trace_bag(tmp_path / 'bag')
+    assert not trace.fell
+    assert len(trace) == 3001
+    assert abs(trace.q2[-1] - trace.q2_ref[-1]) < math.radians(2.0)  # lqr holds the target
+    (mcap_file,) = (tmp_path / 'bag').glob('*.mcap')
+    with mcap_file.open('rb') as stream:
+        names = [m.controller for _, _, _, m in make_reader(
+            stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=['/controller_state'])]
+    assert names[0] == 'angular_momentum'
+    assert names[-1] == 'lqr'
+
+
+@pytest.fixture
+def nodes() -> Any:
+    context = Context()
+    rclpy.init(context=context)
+    made: list[Any] = []
+
+    def make(cls: type[Any], **kwargs: Any) -> Any:
+        node = cls(context=context, **kwargs)
+        made.append(node)
+        return node
+    yield make
+    for node in made:
+        node.destroy_node()
+    context.try_shutdown()
+
+
+@pytest.mark.parametrize(('name', 'value', 'reason'), [
+    ('angular_momentum.pole', -1.0, 'out of range'),  # the descriptor's range
+    ('angular_momentum.pole', 0.0, 'outside (0'),     # the spec's exclusive minimum
+    ('angular_momentum.pole', math.nan, 'value: nan'),
+    ('controller', 'nope', 'not one of'),
+    ('lqr.r_weight', 0.0, 'outside (0'),
+    ('control_period', 0.002, 'read-only'),
+])
+def test_controller_parameters_refuse_bad_values_with_a_reason(
+        nodes: Callable[..., Any], name: str, value: Any, reason: str) -> None:
+    controller = nodes(ControllerNode)
+    before = controller.get_parameter(name).value
+    (result,) = controller.set_parameters([Parameter(name, value=value)])
+    assert not result.successful
+    assert reason in result.reason
+    assert controller.get_parameter(name).value == before  # kept the previous value
+
+
+def test_plant_parameters_refuse_bad_values_and_bad_files(nodes: Callable[..., Any],
+                                                          tmp_path: Path) -> None:
+    plant = nodes(PlantNode)
+    (result,) = plant.set_parameters([Parameter('command_timeout', value=-1.0)])
+    assert not result.successful and 'out of range' in result.reason
+    params = graph_params(load_scenario('straighten'))
+    params[PLANT]['robot.m1'] = -0.5
+    path = tmp_path / 'bad.yaml'
+    path.write_text(params_yaml(params))
+    with pytest.raises(Exception, match='m1 must be positive'):
+        nodes(PlantNode, cli_args=['--ros-args', '--params-file', str(path)])
+
+
+def test_a_dead_controller_is_reported_by_the_plant(tmp_path: Path) -> None:
+    scenario = short('straighten', 5.0)
+    graph = graph_in_process(tmp_path, scenario, command_timeout=1.0)
+    try:
+        graph.start()
+        graph.wait_for(lambda: graph.recorder.counts['/plant_status'] >= 200, 60, 'step 200')
+        graph.executor.remove_node(node_of(graph, ControllerNode))
+        started = time.monotonic()
+        fault = graph.run(None)
+        waited = time.monotonic() - started
+    finally:
+        graph.close(describe(scenario, graph.recorder, 'angular_momentum'))
+    assert 'no /hip_command for step' in fault
+    assert waited < 30.0  # bounded: the plant did not hang
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, '-P', '-m', 'balancer_bringup_scripts.cli_cmd',
+                           *args], capture_output=True, text=True, timeout=60)
+
+
+@pytest.mark.parametrize(('args', 'message'), [
+    (('controller', 'nope'), "unknown controller 'nope'"),
+    (('setpoint', 'nan'), 'must be finite'),
+    (('trajectory', '--ramp', '0.5'), '--duration is required'),
+])
+def test_cli_refuses_bad_input(args: tuple[str, ...], message: str) -> None:
+    done = run_cli(*args)
+    assert done.returncode == 2, done.stderr
+    assert message in done.stderr
+    assert 'Traceback' not in done.stderr
+
+
+@pytest.mark.parametrize(('body', 'message'), [
+    ('joint_names: [foot]\npoints: [{time_from_start: 1.0, positions: [0.1]}]\n',
+     "joint_names must be ['hip']"),
+    ('joint_names: [hip]\npoints: [{time_from_start: 1.0, positions: [0.1]},\n'
+     '  {time_from_start: 0.5, positions: [0.2]}]\n', 'times must increase'),
+])
+def test_cli_refuses_bad_trajectory_files(tmp_path: Path, body: str, message: str) -> None:
+    path = tmp_path / 'trajectory.yaml'
+    path.write_text(body)
+    done = run_cli('trajectory', '--file', str(path))
+    assert done.returncode == 2, done.stderr
+    assert message in done.stderr
+
+
