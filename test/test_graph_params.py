@@ -56,8 +56,10 @@ def test_imperfect_scenario_params_rebuild_the_same_dataclasses() -> None:
     scenario = load_scenario('straighten_imperfect')
     params = graph_params(scenario, mode='realtime', run_forever=True)
     plant, sensors, controller = params[PLANT], params[SENSORS], params[CONTROLLER]
-    assert plant['mode'] == 'realtime' and plant['duration'] == 0.0
-    assert plant['delay'] is True and plant['actuator.enabled'] is True
+    assert plant['mode'] == 'realtime'
+    assert plant['duration'] == 0.0
+    assert plant['delay'] is True
+    assert plant['actuator.enabled'] is True
     assert rebuild(ActuatorParameters, plant, 'actuator') == scenario.imperfections.actuator
     assert rebuild(RobotParameters, plant, 'robot') == scenario.robot
     assert rebuild(RobotParameters, controller, 'model') == scenario.controller_model
@@ -106,11 +108,11 @@ def test_flatten_rebuild_round_trip_and_bad_value_names_the_field() -> None:
     flat = flatten(actuator, 'actuator')
     assert flat['actuator.motor.resistance'] == actuator.motor.resistance
     assert rebuild(ActuatorParameters, flat, 'actuator') == actuator
-    with pytest.raises(Exception, match='gearbox.efficiency'):
+    with pytest.raises(Exception, match=r'gearbox\.efficiency'):
         rebuild(ActuatorParameters, dict(flat, **{'actuator.gearbox.efficiency': 1.5}),
                 'actuator')
     robot = flatten(load_scenario('straighten').robot, 'robot')
-    with pytest.raises(Exception, match='m1 must be positive'):
+    with pytest.raises(Exception, match=r'm1 must be positive'):
         rebuild(RobotParameters, dict(robot, **{'robot.m1': -1.0}), 'robot')
     assert not math.isnan(robot['robot.m1'])
 

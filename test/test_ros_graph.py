@@ -27,12 +27,11 @@ import rclpy
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.context import Context
-from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 
 from balancer_bringup_scripts.bag import read_trace_bag
 from balancer_bringup_scripts.bringup import Graph, describe, run_graph
-from balancer_bringup_scripts.graph_params import CONTROLLER, PLANT, graph_params, params_yaml
+from balancer_bringup_scripts.graph_params import PLANT, graph_params, params_yaml
 from balancer_bringup_scripts.metrics import compute_metrics
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
@@ -74,7 +73,8 @@ def test_separate_processes_lockstep_equals_offline_and_leaves_nothing(tmp_path:
         steps = [m.step for _, c, _, m in reader.iter_decoded_messages(topics=['/hip_command'])]
     assert steps == list(range(len(result.trace)))
     assert shm_files() <= before  # every node removed its shared-memory files
-    children = subprocess.run(['pgrep', '-P', str(os.getpid())], capture_output=True, text=True)
+    children = subprocess.run(['pgrep', '-P', str(os.getpid())], capture_output=True,
+                              text=True, check=False)
     assert children.stdout.strip() == ''
 
 
@@ -163,7 +163,8 @@ def test_plant_parameters_refuse_bad_values_and_bad_files(nodes: Callable[..., A
                                                           tmp_path: Path) -> None:
     plant = nodes(PlantNode)
     (result,) = plant.set_parameters([Parameter('command_timeout', value=-1.0)])
-    assert not result.successful and 'out of range' in result.reason
+    assert not result.successful
+    assert 'out of range' in result.reason
     params = graph_params(load_scenario('straighten'))
     params[PLANT]['robot.m1'] = -0.5
     path = tmp_path / 'bad.yaml'
@@ -190,7 +191,7 @@ def test_a_dead_controller_is_reported_by_the_plant(tmp_path: Path) -> None:
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, '-P', '-m', 'balancer_bringup_scripts.cli_cmd',
-                           *args], capture_output=True, text=True, timeout=60)
+                           *args], capture_output=True, text=True, timeout=60, check=False)
 
 
 @pytest.mark.parametrize(('args', 'message'), [

@@ -25,7 +25,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException
-from rclpy.experimental import EventsExecutor
+from rclpy.experimental import EventsExecutor  # type: ignore[attr-defined]
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -199,7 +199,7 @@ def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
     except (BalancerError, rclpy.exceptions.InvalidParameterValueException,
             rclpy.exceptions.InvalidParameterTypeException) as error:
         print(f'error: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
+        rclpy.try_shutdown()  # type: ignore[attr-defined]
         return 2
     executor = EventsExecutor()
     executor.add_node(node)
@@ -210,7 +210,7 @@ def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
     finally:
         executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.try_shutdown()  # type: ignore[attr-defined]
     return 0
 
 

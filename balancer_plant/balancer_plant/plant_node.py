@@ -14,6 +14,7 @@ import time
 from dataclasses import asdict
 
 from rclpy.node import Node
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState as JointStateMsg
 from std_srvs.srv import Trigger
@@ -108,7 +109,7 @@ class PlantNode(Node):
                                  STREAM_QOS)
         self.create_service(Trigger, '~/start', self._on_start)
         self._hold = self.stage.plant.hold_command()
-        self.ticker = None
+        self.ticker: Timer | None = None
         self.watchdog = self.create_timer(0.05, self._watch)
 
     @staticmethod
