@@ -8,8 +8,10 @@ Angle conventions, used everywhere in the project (REP 103: SI units, radians):
   Straight is ``q2 = 0``; the paper's "crouched" pose is ``q2 = -pi/2``.
 * The foot is the origin; x is horizontal, y points up.
 
-The functions here are plain scalar maths (``math``, no numpy) because they run once or more per
-1 ms control step in both the offline simulator and the ROS nodes.
+The equations themselves are the plain scalar functions of :mod:`balancer_plant.dynamics` (one
+copy, also compiled by the offline simulator's fast path); :class:`RobotModel` calls them with its
+constants. They run once or more per 1 ms control step in both the offline simulator and the ROS
+nodes.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any, NamedTuple
 
+from balancer_plant import dynamics
 from balancer_plant.errors import ParameterError, TargetError
 
 STANDARD_GRAVITY = 9.81
@@ -141,6 +144,10 @@ class DynamicsConstants:
                    c5=p.m2 * p.lc2,
                    g=p.g, hip_inertia=p.hip_inertia)
 
+    def as_tuple(self) -> dynamics.Constants:
+        """(c, c1..c5, g, hip_inertia): the argument of :mod:`balancer_plant.dynamics`."""
+        return (self.c, self.c1, self.c2, self.c3, self.c4, self.c5, self.g, self.hip_inertia)
+
 
 class RobotModel:
     """Dynamics and derived quantities of the 2D balancer, eqs (1)-(5), (10), (24), (28)."""
@@ -148,15 +155,15 @@ class RobotModel:
     def __init__(self, parameters: RobotParameters) -> None:
         self.parameters = parameters
         self.k = DynamicsConstants.from_parameters(parameters)
+        self.constants = self.k.as_tuple()
+        """``k`` as the tuple the functions of :mod:`balancer_plant.dynamics` take."""
 
     def __repr__(self) -> str:
         return f'RobotModel({self.parameters!r})'
 
     def mass_matrix(self, q2: float) -> tuple[float, float, float]:
         """Joint-space inertia matrix (H11, H12, H22) of eqs (1)-(2); H22 includes hip_inertia."""
-        k = self.k
-        c = k.c3 * math.cos(q2)
-        return k.c1 + k.c2 + 2.0 * c, k.c2 + c, k.c2 + k.hip_inertia
+        return dynamics.mass_matrix(self.constants, q2)
 
     def bias_forces(self, state: JointState) -> tuple[float, float]:
         """Velocity-product plus gravity terms (C + G) of eqs (1) and (2), in N m."""
@@ -170,18 +177,8 @@ class RobotModel:
 
     def forward_dynamics(self, state: JointState, torque: float) -> tuple[float, float]:
         """Joint accelerations (q1'', q2'') for a hip torque, solving eqs (1)-(2)."""
-        k = self.k
         q1, q2, w1, w2 = state
-        c2 = math.cos(q2)
-        s2 = math.sin(q2)
-        h11 = k.c1 + k.c2 + 2.0 * k.c3 * c2
-        h12 = k.c2 + k.c3 * c2
-        h22 = k.c2 + k.hip_inertia
-        g12 = k.c5 * k.g * math.cos(q1 + q2)
-        r1 = k.c3 * s2 * (2.0 * w1 * w2 + w2 * w2) - k.c4 * k.g * math.cos(q1) - g12
-        r2 = torque - k.c3 * s2 * w1 * w1 - g12
-        det = h11 * h22 - h12 * h12
-        return (h22 * r1 - h12 * r2) / det, (h11 * r2 - h12 * r1) / det
+        return dynamics.forward_dynamics(self.constants, q1, q2, w1, w2, torque)
 
     def hip_torque_for_acceleration(self, state: JointState, q2_ddot: float) -> float:
         """Hip torque that produces a given hip acceleration (inverse of the actuated row)."""
@@ -197,8 +194,7 @@ class RobotModel:
 
     def com_x(self, q1: float, q2: float) -> float:
         """Horizontal CoM position relative to the foot, X of eq (3), in m."""
-        k = self.k
-        return (k.c4 * math.cos(q1) + k.c5 * math.cos(q1 + q2)) / k.c
+        return dynamics.com_x(self.constants, q1, q2)
 
     def com_y(self, q1: float, q2: float) -> float:
         """CoM height above the foot, in m."""
@@ -207,18 +203,16 @@ class RobotModel:
 
     def com_x_rate(self, state: JointState) -> float:
         """Time derivative of X, in m/s."""
-        k = self.k
         q1, q2, w1, w2 = state
-        return -(k.c4 * math.sin(q1) * w1 + k.c5 * math.sin(q1 + q2) * (w1 + w2)) / k.c
+        return dynamics.com_x_rate(self.constants, q1, q2, w1, w2)
 
     def angular_momentum(self, state: JointState) -> float:
         """Angular momentum about the foot, L of eq (4), in kg m^2/s."""
-        h11, h12, _ = self.mass_matrix(state.q2)
-        return h11 * state.q1_dot + h12 * state.q2_dot
+        return dynamics.angular_momentum(self.constants, state.q2, state.q1_dot, state.q2_dot)
 
     def gravity_torque_hip(self, q1: float, q2: float) -> float:
         """Gravity term of the hip equation, tau_g of eq (9), in N m."""
-        return self.k.c5 * self.k.g * math.cos(q1 + q2)
+        return dynamics.gravity_torque_hip(self.constants, q1, q2)
 
     def energy(self, state: JointState) -> float:
         """Kinetic plus potential energy (J), zero potential at the foot's height."""
@@ -257,7 +251,4 @@ class RobotModel:
 
     def joint_positions(self, q1: float, q2: float) -> tuple[tuple[float, float], ...]:
         """Foot, hip and tip positions (x, y) in m, for drawing and ground contact."""
-        p = self.parameters
-        hip = (p.l1 * math.cos(q1), p.l1 * math.sin(q1))
-        tip = (hip[0] + p.l2 * math.cos(q1 + q2), hip[1] + p.l2 * math.sin(q1 + q2))
-        return (0.0, 0.0), hip, tip
+        return dynamics.joint_positions(self.parameters.l1, self.parameters.l2, q1, q2)

@@ -18,12 +18,48 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
-from balancer_control.controllers.base import Controller, ParameterSpec, Reference, pole_spec
+from balancer_control.controllers.base import (
+    LAW_ANGULAR_MOMENTUM,
+    LAW_ANGULAR_MOMENTUM_2012,
+    CompiledLaw,
+    Controller,
+    ParameterSpec,
+    Reference,
+    pole_spec,
+)
 from balancer_control.gains import balance_coefficients, gains_2012, pole_placement_gains
+from balancer_plant.dynamics import (
+    Constants,
+    angular_momentum,
+    com_x,
+    com_x_rate,
+    gravity_torque_hip,
+)
+from balancer_plant.jit import jitable
 from balancer_plant.model import JointState, RobotModel
 
 POLE = pole_spec('closed-loop poles are placed at -pole (eqs 21-23); larger is faster, with '
                  'more overshoot and wrong-way motion (Fig. 6)')
+
+
+@jitable
+def eq12_torque(k: Constants, kp: float, kd: float, kdd: float, l_ref: float, hip: float,
+                q1: float, q2: float, w1: float, w2: float
+                ) -> tuple[float, float, float, float]:
+    """Eqs (11)/(12): tau = kdd L'' + kd L' + kp (L - L_d) + hip, with L' = -c g X (eq 5) and
+    L'' = -c g X' (eq 6); returns (tau, L, X, X'). ``hip`` is the law's hip term."""
+    cg = k[0] * k[6]
+    big_l = angular_momentum(k, q2, w1, w2)
+    x = com_x(k, q1, q2)
+    x_dot = com_x_rate(k, q1, q2, w1, w2)
+    tau = kdd * (-cg * x_dot) + kd * (-cg * x) + kp * (big_l - l_ref) + hip
+    return tau, big_l, x, x_dot
+
+
+@jitable
+def spring_hip_term(k: Constants, ks: float, q2d: float, q1: float, q2: float) -> float:
+    """Eq (12)'s hip term: the virtual spring ks (q2d - q2) plus the gravity compensator tau_g."""
+    return ks * (q2d - q2) + gravity_torque_hip(k, q1, q2)
 
 
 class AngularMomentumController(Controller):
@@ -61,20 +97,24 @@ class AngularMomentumController(Controller):
 
     def _hip_term(self, state: JointState) -> float:
         """Virtual spring plus gravity compensator of eq (12)."""
-        return self.ks * (self.q2d - state.q2) + self.model.gravity_torque_hip(state.q1, state.q2)
+        return spring_hip_term(self.model.constants, self.ks, self.q2d, state.q1, state.q2)
 
     def torque(self, state: JointState) -> float:
         """Eq (12), with L - L_d for trajectories (Sect. 6)."""
         self.require_reference()
-        model = self.model
-        cg = model.k.c * model.k.g
-        big_l = model.angular_momentum(state)
-        x = model.com_x(state.q1, state.q2)
-        x_dot = model.com_x_rate(state)
-        tau = (self.kdd * (-cg * x_dot) + self.kd * (-cg * x) + self.kp * (big_l - self.l_ref)
-               + self._hip_term(state))
+        q1, q2, w1, w2 = state
+        tau, big_l, x, x_dot = eq12_torque(self.model.constants, self.kp, self.kd, self.kdd,
+                                           self.l_ref, self._hip_term(state), q1, q2, w1, w2)
         self._last = {'L': big_l, 'L_ref': self.l_ref, 'X': x, 'X_dot': x_dot, 'torque': tau}
         return tau
+
+    def compiled_law(self) -> CompiledLaw | None:
+        """Eq (12) with this reference's gains (None for a subclass that changes the law)."""
+        self.require_reference()
+        if not self._implements(AngularMomentumController, 'torque', '_hip_term'):
+            return None
+        return CompiledLaw(LAW_ANGULAR_MOMENTUM, (self.kp, self.kd, self.kdd, self.ks,
+                                                  self.l_ref, self.q2d, 0.0, 0.0))
 
     def report(self) -> dict[str, float]:
         """L, L_d, X, X', the target, the torque and the gains of the last step."""
@@ -101,6 +141,15 @@ class AngularMomentum2012Controller(AngularMomentumController):
     def _hip_term(self, state: JointState) -> float:
         """The feed-forward gravity torque of the target configuration, tau_g^d of eq (9)."""
         return self.hip_feedforward
+
+    def compiled_law(self) -> CompiledLaw | None:
+        """Eq (11) with this reference's gains and tau_g^d."""
+        self.require_reference()
+        if not self._implements(AngularMomentum2012Controller, 'torque', '_hip_term'):
+            return None
+        return CompiledLaw(LAW_ANGULAR_MOMENTUM_2012, (self.kp, self.kd, self.kdd, 0.0,
+                                                       self.l_ref, self.q2d,
+                                                       self.hip_feedforward, 0.0))
 
     def _momentum_reference(self, reference: Reference) -> float:
         """Zero: L_d (eq 24) is the 2015 paper's addition; the 2012 law regulates L to zero and

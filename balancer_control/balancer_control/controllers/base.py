@@ -13,7 +13,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 from balancer_plant.errors import ParameterError, TargetError
 from balancer_plant.model import JointState, RobotModel
@@ -77,6 +77,29 @@ class Reference:
         return self.q2_dot == 0.0 and self.q2_ddot == 0.0 and self.q2_dddot == 0.0
 
 
+LAW_ANGULAR_MOMENTUM = 1
+"""Compiled law: eq (12), :func:`balancer_control.controllers.angular_momentum.eq12_torque`
+with the spring and gravity hip term; params (kp, kd, kdd, ks, L_d, q2d, 0, 0)."""
+LAW_ANGULAR_MOMENTUM_2012 = 2
+"""Compiled law: eq (11), the same with the feed-forward tau_g^d; params (kp, kd, kdd, 0, 0, q2d,
+tau_g^d, 0)."""
+LAW_LINEAR = 3
+"""Compiled law: tau = tau_eq - K x~ (:func:`~balancer_control.controllers.linear_feedback.
+linear_feedback_torque`); params (tau_eq, K1, K2, K3, K4, q1d, q2d, 0)."""
+
+LawParameters = tuple[float, float, float, float, float, float, float, float]
+"""The eight numbers a compiled law takes (unused ones zero)."""
+
+
+class CompiledLaw(NamedTuple):
+    """A controller's law for the current reference, as the compiled simulator loop runs it."""
+
+    law: int
+    """One of the LAW_* codes (see :func:`balancer_control.controllers.laws.law_torque`)."""
+    params: LawParameters
+    """Its gains and targets, from the controller's own (Python) gain design."""
+
+
 class Controller(ABC):
     """A balance controller: hip torque from a state estimate and a reference."""
 
@@ -120,6 +143,19 @@ class Controller(ABC):
 
     def reset(self) -> None:  # noqa: B027 - a hook: most controllers have no state to clear
         """Clear internal state (integrators, observers); stateless controllers have none."""
+
+    def compiled_law(self) -> CompiledLaw | None:
+        """The law for the current reference as plain numbers, for the compiled simulator loop.
+
+        None (the default) means this controller has no compiled law (e.g. it has internal
+        state), so the simulator runs it in Python. A law given here must compute exactly what
+        :meth:`torque` computes, by calling the same scalar functions.
+        """
+        return None
+
+    def _implements(self, owner: type, *names: str) -> bool:
+        """Whether this object's class uses ``owner``'s definitions of these methods."""
+        return all(getattr(type(self), name) is getattr(owner, name) for name in names)
 
     @abstractmethod
     def _retarget(self, reference: Reference) -> None:

@@ -14,13 +14,22 @@ from typing import Any
 
 import numpy as np
 
-from balancer_control.controllers.base import Controller, Reference
+from balancer_control.controllers.base import LAW_LINEAR, CompiledLaw, Controller, Reference
 from balancer_control.linearisation import FloatArray, Linearisation, linearise
 from balancer_plant.errors import TargetError
+from balancer_plant.jit import jitable
 from balancer_plant.model import JointState, RobotModel
 
 GAIN_NAMES = ('k_q1', 'k_q2', 'k_q1_dot', 'k_q2_dot')
 """Report names of the four gains, in state order (N m/rad, N m/rad, N m s/rad, N m s/rad)."""
+
+
+@jitable
+def linear_feedback_torque(tau_eq: float, k1: float, k2: float, k3: float, k4: float,
+                           q1d: float, q2d: float, q1: float, q2: float, w1: float, w2: float
+                           ) -> float:
+    """tau = tau_eq - K x~, x~ = (q1 - q1d, q2 - q2d, q1', q2'), K = (k1, k2, k3, k4)."""
+    return tau_eq - (k1 * (q1 - q1d) + k2 * (q2 - q2d) + k3 * w1 + k4 * w2)
 
 
 class LinearFeedbackController(Controller):
@@ -55,10 +64,20 @@ class LinearFeedbackController(Controller):
     def torque(self, state: JointState) -> float:
         """tau = tau_eq - K x~ (setpoint regulation about the current target)."""
         self.require_reference()
-        error = np.array([state.q1 - self.q1d, state.q2 - self.q2d, state.q1_dot, state.q2_dot])
-        tau = self.tau_eq - float(self.gain @ error)
+        k1, k2, k3, k4 = self.gain.tolist()
+        q1, q2, w1, w2 = state
+        tau = linear_feedback_torque(self.tau_eq, k1, k2, k3, k4, self.q1d, self.q2d,
+                                     q1, q2, w1, w2)
         self._last = {'torque': tau}
         return tau
+
+    def compiled_law(self) -> CompiledLaw | None:
+        """tau_eq - K x~ with this reference's gain (None for a subclass that changes the law)."""
+        self.require_reference()
+        if not self._implements(LinearFeedbackController, 'torque'):
+            return None
+        k1, k2, k3, k4 = self.gain.tolist()
+        return CompiledLaw(LAW_LINEAR, (self.tau_eq, k1, k2, k3, k4, self.q1d, self.q2d, 0.0))
 
     def report(self) -> dict[str, float]:
         """The torque, the target, tau_eq, the gain row and the slowest designed pole (1/s)."""
