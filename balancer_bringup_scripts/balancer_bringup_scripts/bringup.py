@@ -154,6 +154,10 @@ class Graph:
         self.nodes: list[Node] = []
         self.children = Children(self.params_file, dict(os.environ))
         self.single_process = single_process
+        self.interrupted = False
+        # Ctrl-C sets a flag the polling timer sees: a KeyboardInterrupt raised inside the
+        # executor's callbacks would not reach this code.
+        signal.signal(signal.SIGINT, lambda *_: setattr(self, 'interrupted', True))
 
     def wait_for(self, condition: Callable[[], bool], timeout: float, what: str,
                  check_children: bool = True) -> None:
@@ -167,7 +171,9 @@ class Graph:
         problem: list[str] = []
 
         def check() -> None:
-            if condition():
+            if self.interrupted:
+                done.set_result(False)
+            elif condition():
                 done.set_result(True)
             elif check_children and (dead := self.children.dead()):
                 problem.append(f'while waiting for {what}: {dead}')
@@ -181,6 +187,8 @@ class Graph:
                 self.executor.spin_until_future_complete(done, timeout_sec=0.5)
         finally:
             self._poll = None
+        if self.interrupted:
+            raise KeyboardInterrupt
         if problem:
             raise GraphError(problem[0])
 
@@ -263,6 +271,9 @@ class Graph:
             return bool(status.fallen) or (not forever and status.step >= samples - 1)
         try:
             self.wait_for(over, math.inf, 'the run to end')
+        except KeyboardInterrupt:
+            self.interrupted = False  # stopped by hand: drain and report what ran
+            return ''
         except GraphError as error:
             return str(error)
         return outcome[0] if outcome else ''
@@ -318,11 +329,12 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path, *, single_proc
             if not fault:
                 graph.drain()
         except KeyboardInterrupt:
-            fault = ''
+            fault = 'interrupted before the run started'
         except GraphError as error:
             fault = str(error)
         finally:
             graph.close(describe(scenario, graph.recorder, str(params[CONTROLLER]['controller'])))
+            signal.signal(signal.SIGINT, signal.default_int_handler)
     return RunResult(bag, read_trace_bag(bag), fault)
 
 

@@ -118,6 +118,12 @@ def set_parameter(node: Node, target: str, name: str, value: Any) -> None:
     client = AsyncParameterClient(node, target)
     if not client.wait_for_services(timeout_sec=TIMEOUT):
         raise GraphMissingError(f'no node {target!r} answers parameter requests')
+    current = client.get_parameters([name])
+    rclpy.spin_until_future_complete(node, current, timeout_sec=TIMEOUT)
+    if current.done() and isinstance(value, int) and not isinstance(value, bool) and (
+            current.result().values and current.result().values[0].type
+            == Parameter.Type.DOUBLE.value):
+        value = float(value)  # '5' for a double parameter means 5.0
     future = client.set_parameters([Parameter(name, value=value)])
     rclpy.spin_until_future_complete(node, future, timeout_sec=TIMEOUT)
     if not future.done():
@@ -194,9 +200,23 @@ def _columns(points: Sequence[TrajectoryPoint]) -> tuple[list[list[float]], ...]
             [[p.acceleration or 0.0] for p in points])
 
 
+def negative_values(argv: Sequence[str]) -> list[str]:
+    """Let angles such as -90deg follow options and positions: argparse takes them for options."""
+    out: list[str] = []
+    for item in argv:
+        if item.startswith('-') and len(item) > 1 and (item[1].isdigit() or item[1] == '.'):
+            if out and out[-1].startswith('--') and '=' not in out[-1]:
+                out[-1] = f'{out[-1]}={item}'
+                continue
+            if '--' not in out:
+                out.append('--')
+        out.append(item)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``balancer-cmd``."""
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(negative_values(sys.argv[1:] if argv is None else argv))
     rclpy.init()
     node: Node | None = None
 
