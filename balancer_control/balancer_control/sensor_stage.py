@@ -36,9 +36,14 @@ class SensorStage:
             self.observers = (HarneforsNeeObserver(observer_rho, period),
                               HarneforsNeeObserver(observer_rho, period))
 
+    @property
+    def perfect(self) -> bool:
+        """True when the estimate is the true state (no encoders, no observers: Sect. 7.1)."""
+        return self.encoders is None and self.observers is None
+
     def sample(self, state: JointState) -> SensorSample:
         """Read the encoders and update the observers at a sample instant."""
-        if self.encoders is None and self.observers is None:
+        if self.perfect:
             return SensorSample(state.q1, state.q2, state)
         q1, q2 = state.q1, state.q2
         if self.encoders is not None:

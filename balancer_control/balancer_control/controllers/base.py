@@ -144,6 +144,11 @@ class Controller(ABC):
     def reset(self) -> None:  # noqa: B027 - a hook: most controllers have no state to clear
         """Clear internal state (integrators, observers); stateless controllers have none."""
 
+    @classmethod
+    def has_compiled_law(cls) -> bool:
+        """Whether :meth:`compiled_law` gives a law (False: the simulator runs it in Python)."""
+        return False
+
     def compiled_law(self) -> CompiledLaw | None:
         """The law for the current reference as plain numbers, for the compiled simulator loop.
 
@@ -153,9 +158,10 @@ class Controller(ABC):
         """
         return None
 
-    def _implements(self, owner: type, *names: str) -> bool:
-        """Whether this object's class uses ``owner``'s definitions of these methods."""
-        return all(getattr(type(self), name) is getattr(owner, name) for name in names)
+    @classmethod
+    def _uses(cls, owner: type, *names: str) -> bool:
+        """Whether this class uses ``owner``'s definitions of these methods (no override)."""
+        return all(getattr(cls, name) is getattr(owner, name) for name in names)
 
     @abstractmethod
     def _retarget(self, reference: Reference) -> None:

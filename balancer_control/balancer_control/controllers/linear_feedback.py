@@ -71,10 +71,15 @@ class LinearFeedbackController(Controller):
         self._last = {'torque': tau}
         return tau
 
+    @classmethod
+    def has_compiled_law(cls) -> bool:
+        """True unless a subclass changes the law (a design of K alone keeps it)."""
+        return cls._uses(LinearFeedbackController, 'torque', 'compiled_law')
+
     def compiled_law(self) -> CompiledLaw | None:
         """tau_eq - K x~ with this reference's gain (None for a subclass that changes the law)."""
         self.require_reference()
-        if not self._implements(LinearFeedbackController, 'torque'):
+        if not self.has_compiled_law():
             return None
         k1, k2, k3, k4 = self.gain.tolist()
         return CompiledLaw(LAW_LINEAR, (self.tau_eq, k1, k2, k3, k4, self.q1d, self.q2d, 0.0))
