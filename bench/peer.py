@@ -6,7 +6,8 @@ simulated seconds. Ours is :func:`simulate` on ``straighten`` with ``controller=
 is bench/drake_peer.py in bench/.venv-drake (Python 3.12, `pip install drake`), a subprocess.
 
 Timings are wall seconds of the simulation alone (Drake: ``Simulator.AdvanceTo``; ours: the
-``simulate`` call, which also builds the stages and designs the gain), best of N; ours is timed
+``simulate`` call, which also builds the stages and designs the gain; with the Python engine and,
+if numba is there, the compiled one, its kernel loaded before the timing), best of N; ours is timed
 before and after the Drake process and the best of both batches is used, so machine noise hits
 both sides alike. Agreement: both against our RK4 with ``reference_substeps`` substeps per period,
 and against each other (final state, max |q| difference along the run, the LQR gains, and the
@@ -24,14 +25,16 @@ from typing import Any
 
 import numpy as np
 
+from balancer_bringup_scripts import fast_sim
 from balancer_bringup_scripts.sim import build_stages, simulate
 from balancer_bringup_scripts.trace import Trace
 from balancer_control.controllers.base import Reference
 from balancer_control.controllers.linear_feedback import LinearFeedbackController
+from balancer_plant.jit import numba_available
 from balancer_plant.model import JointState, RobotModel
 from bench.cases import max_angle_difference_deg, straighten, trace_angles, with_plant_substeps
 from bench.config import Config
-from bench.timing import time_repeated
+from bench.timing import Timing, time_repeated
 
 DRAKE_PYTHON = Path(__file__).with_name('.venv-drake') / 'bin' / 'python'
 DRAKE_SCRIPT = Path(__file__).with_name('drake_peer.py')
@@ -121,12 +124,24 @@ def run(config: Config) -> dict[str, Any]:
     scenario = straighten(controller='lqr', duration=config.duration)
     model = RobotModel(scenario.robot)
     samples, our_accelerations = dynamics_samples(model)
-    first, trace = time_repeated(lambda: simulate(scenario), config.repeat)
+    compiled = numba_available() and not fast_sim.compile_reason(scenario)
+    if compiled:
+        simulate(scenario, engine='compiled')  # compile (or load) the kernel, untimed
+
+    def ours_timed() -> tuple[Timing, Timing | None, object]:
+        python, trace = time_repeated(lambda: simulate(scenario, engine='python'),
+                                      config.repeat)
+        fast = (time_repeated(lambda: simulate(scenario, engine='compiled'), config.repeat)[0]
+                if compiled else None)
+        return python, fast, trace
+
+    first, first_fast, trace = ours_timed()
     report, arrays = run_drake(request(config, samples, config.repeat), config.peer_timeout)
-    second, _ = time_repeated(lambda: simulate(scenario), config.repeat)
+    second, second_fast, _ = ours_timed()
     assert isinstance(trace, Trace)
     wall = min(first.best, second.best)
-    reference = trace_angles(simulate(with_plant_substeps(scenario, config.reference_substeps)))
+    reference = trace_angles(simulate(with_plant_substeps(scenario, config.reference_substeps),
+                                      engine='python'))
     out: dict[str, Any] = {
         'task': f'lqr (Q = I, R = 100) straightening from q2 = -90 deg, {config.duration:g} s, '
                 '1 kHz ZOH, state logged at 1 kHz',
@@ -137,6 +152,14 @@ def run(config: Config) -> dict[str, Any]:
                  'max_error_deg': max_angle_difference_deg(trace_angles(trace), reference)},
         'drake': report,
     }
+    if first_fast is not None and second_fast is not None:
+        fast_trace = simulate(scenario, engine='compiled')
+        fast_wall = min(first_fast.best, second_fast.best)
+        out['ours_compiled'] = {
+            'wall_best_s': fast_wall, 'wall_median_s': min(first_fast.median, second_fast.median),
+            'rtf_best': config.duration / fast_wall, 'speed_vs_python': wall / fast_wall,
+            'max_difference_vs_python_deg': max_angle_difference_deg(trace_angles(fast_trace),
+                                                                     trace_angles(trace))}
     if arrays is None:
         return out
     drake_accelerations = np.array(report.pop('dynamics'))
@@ -148,4 +171,9 @@ def run(config: Config) -> dict[str, Any]:
                                                        - our_accelerations)))}
     report['integrators'] = {name: compare(name, report, arrays, trace, reference, wall)
                              for name in report['integrators']}
+    if 'ours_compiled' in out:
+        fast_wall = out['ours_compiled']['wall_best_s']
+        out['ours_compiled']['speed_vs_drake'] = {
+            name: entry['wall_best_s'] / fast_wall
+            for name, entry in report['integrators'].items()}
     return out

@@ -22,7 +22,7 @@ from bench.cases import straighten
 
 def bag_round_trip() -> None:
     """Write and read back the bag of a 10 s perfect run."""
-    trace = simulate(straighten(duration=10.0))
+    trace = simulate(straighten(duration=10.0), engine='python')
     folder = Path(tempfile.mkdtemp(prefix='bench-profile-'))
     try:
         write_trace_bag(trace, folder / 'bag')
@@ -32,9 +32,9 @@ def bag_round_trip() -> None:
 
 
 CASES: dict[str, Callable[[], object]] = {
-    'perfect': lambda: simulate(straighten(duration=10.0)),
+    'perfect': lambda: simulate(straighten(duration=10.0), engine='python'),
     'imperfect': lambda: simulate(straighten(imperfect=True, duration=10.0)),
-    'lqr': lambda: simulate(straighten(controller='lqr', duration=10.0)),
+    'lqr': lambda: simulate(straighten(controller='lqr', duration=10.0), engine='python'),
     'bag': bag_round_trip,
 }
 """Profiled work by name: 10 s straightening runs, and a bag round trip."""

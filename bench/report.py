@@ -16,13 +16,35 @@ def _rtf_cell(entry: dict[str, Any]) -> object:
     return f'{value:.1f}' + (' (fell)' if entry.get('status') == 'fell' else '')
 
 
+def _compiled_cell(entry: dict[str, Any]) -> object:
+    """The compiled engine's real-time factor, or '-' where it does not apply."""
+    if entry.get('status') == 'skipped' or not entry:
+        return '-'
+    return _rtf_cell(entry)
+
+
 def sim_speed(result: dict[str, Any]) -> list[str]:
     """Section 1: real-time factors per controller, solve_ivp beside ours, accuracy."""
     rows = [(name, _rtf_cell(cases['perfect']), cases['perfect'].get('us_per_period'),
+             _compiled_cell(cases.get('compiled', {})),
+             cases.get('compiled', {}).get('us_per_period', '-'),
              _rtf_cell(cases['imperfect']), cases['imperfect'].get('us_per_period'))
             for name, cases in result['controllers'].items()]
     lines = ['real-time factor (simulated s / wall s, best of N), straightening, 1 kHz:',
-             *table(('controller', 'perfect', 'us/period', 'imperfect', 'us/period'), rows)]
+             *table(('controller', 'perfect', 'us/period', 'compiled', 'us/period',
+                     'imperfect', 'us/period'), rows)]
+    jit = result.get('jit', {})
+    if jit.get('status') == 'ok':
+        lines += ['', 'compiled engine, one-off costs in a fresh process (angular_momentum, '
+                  f"{jit['cold']['duration_s']:g} s run; numba {jit['cold']['numba']}):",
+                  *table(('numba cache', 'import numba s', 'first compiled run s',
+                          'second compiled run s', 'python run s'),
+                         [(label, jit[label]['import_numba_s'], jit[label]['first_compiled_s'],
+                           jit[label]['second_compiled_s'], jit[label]['python_s'])
+                          for label in ('cold', 'warm')])]
+    elif jit:
+        lines += ['', f"compiled engine one-off costs: {jit.get('status')}: "
+                  f"{jit.get('reason', jit.get('error', ''))}"]
     versus = result['perfect_vs_solve_ivp']
     ref = versus['reference']
     lines += ['', f"{versus['scenario']}; accuracy against {ref['method']} "
@@ -89,6 +111,11 @@ def peer(result: dict[str, Any]) -> list[str]:
     lines = [result['task']]
     rows: list[tuple[object, ...]] = [('ours (RK4, 1 step/period)', ours['rtf_best'],
                                        ours['wall_best_s'], ours['max_error_deg'], '-', '-')]
+    fast = result.get('ours_compiled')
+    if fast is not None:
+        rows.append(('ours, compiled engine', fast['rtf_best'], fast['wall_best_s'],
+                     ours['max_error_deg'], fast['max_difference_vs_python_deg'],
+                     fast['speed_vs_python']))
     if drake.get('status') != 'ok':
         return [*lines, *table(('side', 'x real time', 'wall s', 'max err deg', 'vs ours deg',
                                 'speed vs ours'), rows), f"Drake: skipped: {drake['reason']}"]
@@ -97,8 +124,15 @@ def peer(result: dict[str, Any]) -> list[str]:
                      entry['max_error_deg'], entry['max_difference_vs_ours_deg'],
                      entry['speed_vs_ours']))
     checks = result['checks']
+    if fast is not None:
+        lines.append("('vs ours' and 'speed vs ours': against the Python engine)")
+    ratio = [] if fast is None else [
+        'compiled engine vs Drake: ' + ', '.join(
+            f'{value:.1f}x faster than Drake ({name})' if value >= 1.0
+            else f'{1.0 / value:.1f}x slower than Drake ({name})'
+            for name, value in fast.get('speed_vs_drake', {}).items())]
     return [*lines, *table(('side', 'x real time', 'wall s', 'max err deg', 'vs ours deg',
-                            'speed vs ours'), rows),
+                            'speed vs ours'), rows), *ratio,
             f"LQR gains differ by {checks['lqr_gain_max_difference']:.2g}; accelerations at "
             f"random states by {checks['dynamics_max_difference']:.2g} rad/s^2"]
 

@@ -4,7 +4,8 @@ Run by path, ``python -P bench/sim_child.py sim|bag DURATION [--imperfect]``, it
 balancer packages (not ``bench``, so it needs no install) and prints one JSON object: wall seconds
 of the work, this process's peak RSS (MiB, ru_maxrss like /usr/bin/time) before and after it.
 
-* ``sim``: simulate the straightening (Fig. 3) for DURATION simulated seconds.
+* ``sim``: simulate the straightening (Fig. 3) for DURATION simulated seconds (``--engine``:
+  python by default, or compiled).
 * ``bag``: simulate it, then time write_trace_bag and read_trace_bag on the trace.
 """
 
@@ -36,6 +37,7 @@ def main() -> int:
     parser.add_argument('mode', choices=('sim', 'bag'))
     parser.add_argument('duration', type=float)
     parser.add_argument('--imperfect', action='store_true')
+    parser.add_argument('--engine', choices=('python', 'compiled'), default='python')
     args = parser.parse_args()
 
     # The same run as bench.cases.straighten (kept import-free of bench on purpose).
@@ -45,7 +47,7 @@ def main() -> int:
     out: dict[str, Any] = {'mode': args.mode, 'duration_s': args.duration,
                            'imperfect': args.imperfect, 'rss_before_mib': peak_mib()}
     start = time.perf_counter()
-    trace = simulate(scenario)
+    trace = simulate(scenario, engine=args.engine)
     out['sim_wall_s'] = time.perf_counter() - start
     out['rows'] = len(trace)
     out['fell'] = trace.fell

@@ -1,7 +1,9 @@
 """Section 1: offline simulation speed (real-time factor) and accuracy.
 
 Ours: :func:`balancer_bringup_scripts.sim.simulate` for every registered controller, perfect model
-and all of Sect. 7.2, real-time factor = simulated seconds / wall seconds (best of N).
+and all of Sect. 7.2, real-time factor = simulated seconds / wall seconds (best of N), with the
+Python engine; the perfect case also with the compiled engine (bench/jit_child.py measures its
+first-call cost in fresh processes, cold and warm numba cache).
 
 Beside it, the perfect straightening integrated "the obvious way": scipy's solve_ivp (RK45) over the
 same RobotModel with the same controller, sampled at 1 kHz with a zero-order hold, one solve_ivp
@@ -13,18 +15,26 @@ substeps. The imperfect run is compared with its servo plant integrated 10 times
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+import tempfile
 import traceback
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from balancer_bringup_scripts import fast_sim
 from balancer_bringup_scripts.scenario import Scenario
 from balancer_bringup_scripts.sim import build_stages, simulate
 from balancer_bringup_scripts.trace import Trace
 from balancer_control.controllers.base import Reference
 from balancer_control.registry import CONTROLLERS
+from balancer_plant.jit import numba_available
 from balancer_plant.model import JointState
 from bench.cases import (
     max_angle_difference_deg,
@@ -46,10 +56,10 @@ def simulated_seconds(trace: Trace, scenario: Scenario) -> float:
     return max(len(trace) - 1, 0) * scenario.control_period
 
 
-def time_simulate(scenario: Scenario, repeat: int) -> dict[str, Any]:
-    """Real-time factor of one scenario, or the error it failed with."""
+def time_simulate(scenario: Scenario, repeat: int, engine: str = 'python') -> dict[str, Any]:
+    """Real-time factor of one scenario with an engine, or the error it failed with."""
     try:
-        timing, result = time_repeated(lambda: simulate(scenario), repeat)
+        timing, result = time_repeated(lambda: simulate(scenario, engine=engine), repeat)
     except Exception as error:
         return {'status': 'failed', 'error': f'{type(error).__name__}: {error}',
                 'where': traceback.format_exc(limit=2).splitlines()[-1]}
@@ -61,12 +71,49 @@ def time_simulate(scenario: Scenario, repeat: int) -> dict[str, Any]:
             'us_per_period': 1e6 * timing.best / max(len(result), 1)}
 
 
+def time_compiled(scenario: Scenario, repeat: int) -> dict[str, Any]:
+    """The compiled engine's real-time factor (after one untimed call that compiles or loads
+    the kernel), or why it cannot run."""
+    reason = fast_sim.compile_reason(scenario)
+    if reason or not numba_available():
+        return {'status': 'skipped', 'reason': reason or 'numba is not installed'}
+    simulate(scenario, engine='compiled')
+    return time_simulate(scenario, repeat, engine='compiled')
+
+
 def controllers_rtf(config: Config) -> dict[str, Any]:
-    """simulate() for every registered controller, perfect and with all imperfections."""
-    return {name: {case: time_simulate(straighten(controller=name, imperfect=imperfect,
-                                                  duration=config.duration), config.repeat)
-                   for case, imperfect in (('perfect', False), ('imperfect', True))}
-            for name in CONTROLLERS}
+    """simulate() for every registered controller: perfect (Python and compiled engines) and
+    with all imperfections (Python)."""
+    out: dict[str, Any] = {}
+    for name in CONTROLLERS:
+        perfect = straighten(controller=name, duration=config.duration)
+        out[name] = {
+            'perfect': time_simulate(perfect, config.repeat),
+            'compiled': time_compiled(perfect, config.repeat),
+            'imperfect': time_simulate(straighten(controller=name, imperfect=True,
+                                                  duration=config.duration), config.repeat)}
+    return out
+
+
+JIT_CHILD = Path(__file__).with_name('jit_child.py')
+
+
+def jit_costs(config: Config) -> dict[str, Any]:
+    """First-call costs of the compiled engine, each in a fresh process: cold numba cache (an
+    empty NUMBA_CACHE_DIR, so it compiles), then warm (the same folder: it loads)."""
+    if not numba_available():
+        return {'status': 'skipped', 'reason': 'numba is not installed'}
+    out: dict[str, Any] = {'status': 'ok'}
+    with tempfile.TemporaryDirectory(prefix='bench-numba-') as folder:
+        env = {**os.environ, 'NUMBA_CACHE_DIR': folder}
+        for label in ('cold', 'warm'):
+            done = subprocess.run([sys.executable, '-P', str(JIT_CHILD), 'angular_momentum',
+                                   str(config.duration)], capture_output=True, text=True,
+                                  env=env, timeout=600, check=False)
+            if done.returncode != 0:
+                return {'status': 'failed', 'error': done.stderr.strip()[-500:]}
+            out[label] = json.loads(done.stdout)
+    return out
 
 
 def solve_ivp_zoh(scenario: Scenario) -> np.ndarray:
@@ -102,12 +149,13 @@ def perfect_vs_solve_ivp(config: Config) -> dict[str, Any]:
     """Ours and solve_ivp on the perfect straightening (angular_momentum), timed and checked."""
     scenario = straighten(duration=config.duration)
     ours = time_simulate(scenario, config.repeat)
-    trace = simulate(scenario)
+    trace = simulate(scenario, engine='python')
     timing, states = time_repeated(lambda: solve_ivp_zoh(scenario), config.slow_repeat)
     assert isinstance(states, np.ndarray)
     substeps = config.reference_substeps
-    reference = trace_angles(simulate(with_plant_substeps(scenario, substeps)))
-    half = trace_angles(simulate(with_plant_substeps(scenario, max(substeps // 2, 1))))
+    reference = trace_angles(simulate(with_plant_substeps(scenario, substeps), engine='python'))
+    half = trace_angles(simulate(with_plant_substeps(scenario, max(substeps // 2, 1)),
+                                 engine='python'))
     seconds = config.duration
     return {
         'scenario': f'straighten, angular_momentum, perfect, {seconds:g} s, 1 kHz ZOH',
@@ -146,6 +194,6 @@ def imperfect_accuracy(config: Config) -> dict[str, Any]:
 
 def run(config: Config) -> dict[str, Any]:
     """Section 1."""
-    return {'controllers': controllers_rtf(config),
+    return {'controllers': controllers_rtf(config), 'jit': jit_costs(config),
             'perfect_vs_solve_ivp': perfect_vs_solve_ivp(config),
             'imperfect_accuracy': imperfect_accuracy(config)}

@@ -39,8 +39,10 @@ def _get(results: dict[str, Any], *keys: str) -> Any:
 
 
 def perfect_vs_peer(results: dict[str, Any]) -> Judgement:
-    """Ours (lqr task) at least as fast as Drake's default in the same run, and >= 300x."""
-    ours = _get(results, 'peer', 'ours', 'rtf_best')
+    """Ours (lqr task; the compiled engine when it ran, else the Python one) at least as fast as
+    Drake's default in the same run, and >= 300x."""
+    ours = (_get(results, 'peer', 'ours_compiled', 'rtf_best')
+            or _get(results, 'peer', 'ours', 'rtf_best'))
     if ours is None:
         return None
     drake = _get(results, 'peer', 'drake', 'integrators', 'default', 'rtf_best')
