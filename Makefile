@@ -6,8 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
 # Every rclpy process runs in a loopback-only network namespace (no DDS packet leaves the machine).
-NETNS := unshare -n sh -c
-LOOPBACK_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+LOOPBACK := tools/loopback-run
 
 PY_PACKAGES := balancer_plant balancer_control balancer_bringup_scripts
 SOURCES := $(shell find $(PY_PACKAGES) -name '*.py' -o -name 'setup.py' -o -name '*.yaml') requirements.txt
@@ -24,12 +23,15 @@ $(STAMP): requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) \
 
 install: $(STAMP)
 
+# The main job: the paper's Fig. 3 on the ROS graph (plant, sensor, controller and reference
+# nodes as processes, lockstep), recorded to a bag; metrics table, plot next to the bag.
 demo: $(STAMP)
 	rm -rf $(OUT)/straighten/bag
-	$(BIN)/balancer-sim run straighten --out $(OUT)/straighten --json $(OUT)/straighten/metrics.json --bag $(OUT)/straighten/bag
+	$(LOOPBACK) $(BIN)/balancer-bringup straighten --bag $(OUT)/straighten/bag
+	$(BIN)/balancer-bag metrics $(OUT)/straighten/bag --json $(OUT)/straighten/metrics.json > /dev/null
 
 test: $(STAMP)
-	$(NETNS) 'ip link set lo up; $(LOOPBACK_ENV) $(BIN)/pytest'
+	$(LOOPBACK) $(BIN)/pytest
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
