@@ -369,12 +369,29 @@ def progress_printer(label: str) -> Callable[[float], None]:
     return show
 
 
+BRINGUP_EPILOG = """\
+examples (run ROS processes through tools/loopback-run, which keeps DDS on loopback):
+  balancer-bringup straighten                         # Fig. 3 on the graph, bag + plot + metrics
+  balancer-bringup crouch --imperfect --bias-deg 1    # Fig. 12
+  balancer-bringup straighten --single-process        # the same nodes in one process, faster
+  balancer-bringup straighten --mode realtime         # on the wall clock at 1 kHz
+  balancer-bringup straighten --duration 0            # until Ctrl-C; drive it with balancer-cmd
+
+Exit code 0, 1 if the robot fell, 2 on bad input, 3 if the graph failed (a node died or an input
+went missing). Topics, parameters and the protocol: docs/ros_graph.md.
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line."""
-    parser = argparse.ArgumentParser(prog='balancer-bringup', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(
+        prog='balancer-bringup', description=__doc__.split('\n')[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=BRINGUP_EPILOG)
     parser.add_argument('scenario', help='shipped scenario name or scenario file')
     parser.add_argument('--controller', help='registry name of the control law')
-    parser.add_argument('--mode', choices=MODES, default='lockstep')
+    parser.add_argument('--mode', choices=MODES, default='lockstep',
+                        help='lockstep (default): the plant steps when the command arrives, '
+                             'deterministic, equal to balancer-sim; realtime: on the wall clock')
     parser.add_argument('--imperfect', action='store_true', help='all imperfections of Sect. 7.2')
     parser.add_argument('--bias-deg', type=float, help='q1 encoder bias (deg), Sect. 7.3')
     parser.add_argument('--bag', help='bag folder to record (default out/NAME/bag-TIME)')
