@@ -5,18 +5,10 @@ Starts rclpy, so it runs only inside the loopback-only network namespace of ``ma
 
 from __future__ import annotations
 
-import os
-import socket
 from collections.abc import Iterator
 from typing import Any
 
 import pytest
-
-if [name for _, name in socket.if_nameindex()] != ['lo'] or os.environ.get(
-        'ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':
-    pytest.skip('starts rclpy: run inside `unshare -n` with ROS_AUTOMATIC_DISCOVERY_RANGE='
-                'LOCALHOST (make test does)', allow_module_level=True)
-
 import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.context import Context

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -17,12 +16,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-
-if [name for _, name in socket.if_nameindex()] != ['lo'] or os.environ.get(
-        'ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':
-    pytest.skip('starts rclpy: run inside `unshare -n` with ROS_AUTOMATIC_DISCOVERY_RANGE='
-                'LOCALHOST (make test does)', allow_module_level=True)
-
 import rclpy
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
