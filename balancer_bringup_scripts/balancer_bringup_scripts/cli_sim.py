@@ -16,6 +16,7 @@ from pathlib import Path
 
 from balancer_bringup_scripts.bag import write_trace_bag
 from balancer_bringup_scripts.cli_common import run_handler
+from balancer_bringup_scripts.fast_sim import ENGINES
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
 from balancer_bringup_scripts.plots import plot_overlay, plot_run
@@ -76,13 +77,14 @@ class Progress:
               file=sys.stderr, flush=True)
 
 
-def run_labelled(runs: Sequence[tuple[str, Scenario]], quiet: bool) -> list[tuple[str, Trace]]:
+def run_labelled(runs: Sequence[tuple[str, Scenario]], quiet: bool,
+                 engine: str = 'auto') -> list[tuple[str, Trace]]:
     """Simulate each scenario, with progress on stderr for long runs."""
     traces = []
     for label, scenario in runs:
         long_run = scenario.duration / scenario.control_period > 20_000
         progress = Progress(f'{scenario.name} [{label}]', long_run and not quiet)
-        traces.append((label, simulate(scenario, progress=progress)))
+        traces.append((label, simulate(scenario, progress=progress, engine=engine)))
     return traces
 
 
@@ -196,7 +198,7 @@ def run_all(runs: list[tuple[Labels, Scenario]], args: argparse.Namespace, name:
     all_labels = [labels for labels, _ in runs]
     named = [(label_text(labels, all_labels), scenario) for labels, scenario in runs]
     bag_folders(args, named)  # refuse an existing bag folder before the runs, not after
-    traces = run_labelled(named, args.quiet)
+    traces = run_labelled(named, args.quiet, args.engine)
     return report(traces, all_labels, args, name)
 
 
@@ -267,6 +269,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help='also write the run as a rosbag2 MCAP bag (a new folder; one '
                             'sub-folder per run for sweeps and comparisons)')
         p.add_argument('--quiet', action='store_true', help='no progress line on stderr')
+        p.add_argument('--engine', choices=ENGINES, default='auto',
+                       help='python: the reference loop; compiled: numba, perfect modelling '
+                            'only; auto (default): compiled when it qualifies and pays '
+                            '(docs/performance.md)')
         p.add_argument('--imperfect', action='store_true',
                        help='all imperfections of Sect. 7.2: delay, Table 1 estimated model, '
                             'encoders, observer, DC motor + servo (docs/imperfections.md)')
