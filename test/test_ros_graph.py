@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -213,3 +214,34 @@ def test_cli_refuses_bad_trajectory_files(tmp_path: Path, body: str, message: st
     assert message in done.stderr
 
 
+
+
+@pytest.mark.parametrize('stop', [signal.SIGTERM, signal.SIGINT])
+def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
+                                                                 stop: signal.Signals) -> None:
+    """SIGTERM or Ctrl-C during an open-ended run: clean exit, no child left, a readable bag."""
+    bag = tmp_path / 'bag'
+    bringup = subprocess.Popen(
+        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup', 'straighten',
+         '--duration', '0', '--bag', str(bag), '--quiet'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    try:
+        assert bringup.stdout is not None
+        deadline = time.monotonic() + 60.0
+        for line in bringup.stdout:  # the plant says when it starts stepping
+            if 'starting' in line or time.monotonic() > deadline:
+                break
+        children = subprocess.run(['pgrep', '-P', str(bringup.pid)], capture_output=True,
+                                  text=True, check=False).stdout.split()
+        assert len(children) == 4  # plant, sensors, controller, reference
+        bringup.send_signal(stop)
+        output, _ = bringup.communicate(timeout=60)
+    finally:
+        if bringup.poll() is None:
+            bringup.kill()
+    assert bringup.returncode == 0, output
+    for pid in children:
+        assert not Path(f'/proc/{pid}').exists(), f'child {pid} outlived the bringup'
+    trace = read_trace_bag(bag)
+    assert len(trace) > 0
+    assert not trace.fell

@@ -128,6 +128,9 @@ class Children:
                     process.wait(max(deadline - time.monotonic(), 0.01))
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""Signals that end a run cleanly (children stopped, bag closed, metrics printed)."""
+
 DDS_TRANSPORT_VARIABLE = 'FASTDDS_BUILTIN_TRANSPORTS'
 DDS_TRANSPORT = 'UDPv4'
 
@@ -172,12 +175,14 @@ class Graph:
         self.children = Children(self.params_file, dict(os.environ))
         self.single_process = single_process
         self.interrupted = False
-        # Ctrl-C sets a flag the polling timer sees: a KeyboardInterrupt raised inside the
-        # executor's callbacks would not reach this code.
-        signal.signal(signal.SIGINT, lambda *_: setattr(self, 'interrupted', True))
+        # Ctrl-C (and SIGTERM, e.g. from a service manager or `kill`) sets a flag the polling
+        # timer sees: a KeyboardInterrupt raised inside the executor's callbacks would not reach
+        # this code. Either way the run stops, the children are stopped and the bag is closed.
+        for stop_signal in STOP_SIGNALS:
+            signal.signal(stop_signal, lambda *_: setattr(self, 'interrupted', True))
 
     def wait_for(self, condition: Callable[[], bool], timeout: float, what: str,
-                 check_children: bool = True) -> None:
+                 check_children: bool = True, interruptible: bool = True) -> None:
         """Spin until ``condition`` holds (checked every 20 ms); GraphError after ``timeout``.
 
         Everything rclpy runs in this one thread: the EventsExecutor is not safe to use from
@@ -188,7 +193,7 @@ class Graph:
         problem: list[str] = []
 
         def check() -> None:
-            if self.interrupted:
+            if self.interrupted and interruptible:
                 done.set_result(False)
             elif condition():
                 done.set_result(True)
@@ -204,7 +209,7 @@ class Graph:
                 self.executor.spin_until_future_complete(done, timeout_sec=0.5)
         finally:
             self._poll = None
-        if self.interrupted:
+        if self.interrupted and interruptible:
             raise KeyboardInterrupt
         if problem:
             raise GraphError(problem[0])
@@ -224,12 +229,19 @@ class Graph:
         else:
             self.children.start(NODES)
 
-    def call(self, service: str, timeout: float) -> Trigger.Response:
-        """Call a std_srvs/Trigger service once it is available."""
+    def call(self, service: str, timeout: float, *, interruptible: bool = True
+             ) -> Trigger.Response:
+        """Call a std_srvs/Trigger service once it is available.
+
+        Not ``interruptible``: a stop signal is held until the answer is in (the run then stops
+        cleanly at once), so that a call that takes effect is never abandoned half-way.
+        """
         client = self.clients[service]
-        self.wait_for(client.service_is_ready, timeout, f'service {service}')
+        self.wait_for(client.service_is_ready, timeout, f'service {service}',
+                      interruptible=interruptible)
         future = client.call_async(Trigger.Request())
-        self.wait_for(future.done, timeout, f'an answer from {service}')
+        self.wait_for(future.done, timeout, f'an answer from {service}',
+                      interruptible=interruptible)
         result: Trigger.Response = future.result()
         return result
 
@@ -266,7 +278,7 @@ class Graph:
 
     def start(self) -> None:
         """Tell the plant to start stepping."""
-        answer = self.call(f'/{PLANT}/start', CONNECT_TIMEOUT)
+        answer = self.call(f'/{PLANT}/start', CONNECT_TIMEOUT, interruptible=False)
         if not answer.success:
             raise GraphError(f'the plant refused to start: {answer.message}')
 
@@ -352,6 +364,7 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path, *, single_proc
         finally:
             graph.close(describe(scenario, graph.recorder, str(params[CONTROLLER]['controller'])))
             signal.signal(signal.SIGINT, signal.default_int_handler)
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
     return RunResult(bag, read_trace_bag(bag), fault)
 
 
