@@ -245,3 +245,41 @@ def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
     trace = read_trace_bag(bag)
     assert len(trace) > 0
     assert not trace.fell
+
+
+FALLING = ('duration: 3\ninitial_state: {q1: 60 deg, q2: 0}\ncontroller: {params: {pole: 2}}\n'
+           'command: [{at: 0, step: 0.1}]\n')
+
+
+def run_bringup(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """balancer-bringup in a process of its own, as a user runs it."""
+    return subprocess.run([sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup',
+                           *args, '--quiet'], capture_output=True, text=True, cwd=cwd,
+                          timeout=180, check=False)
+
+
+def test_a_fall_on_the_graph_is_reported_with_its_time_and_exit_code_1(tmp_path: Path) -> None:
+    scenario_file = tmp_path / 'fall.yaml'
+    scenario_file.write_text(FALLING, encoding='utf-8')
+    result = run_bringup(str(scenario_file), '--bag', str(tmp_path / 'bag'), cwd=tmp_path)
+    assert result.returncode == 1, result.stderr
+    offline = simulate(load_scenario(str(scenario_file)))
+    assert offline.fall_time is not None
+    assert f'FELL at t = {offline.fall_time:.3f} s' in result.stderr
+    recorded = read_trace_bag(tmp_path / 'bag')
+    assert recorded.fell
+    assert recorded.fall_time == pytest.approx(offline.fall_time)
+    assert compute_metrics(recorded).fell
+
+
+def test_realtime_mode_runs_on_the_wall_clock_and_counts_late_commands(tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    started = time.monotonic()
+    result = run_bringup('straighten', '--mode', 'realtime', '--duration', '2',
+                         '--single-process', '--bag', str(bag), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert time.monotonic() - started >= 2.0  # paced by the wall clock, not as fast as possible
+    assert 'late commands' in result.stderr
+    trace = read_trace_bag(bag)
+    assert not trace.fell
+    assert trace.t[-1] == pytest.approx(2.0)
