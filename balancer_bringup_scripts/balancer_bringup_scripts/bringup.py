@@ -33,6 +33,7 @@ from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from balancer_bringup_scripts.bag import read_trace_bag, run_info_json
+from balancer_bringup_scripts.cli_common import Progress
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.graph_params import (
     CONTROLLER,
@@ -368,20 +369,6 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path, *, single_proc
     return RunResult(bag, read_trace_bag(bag), fault)
 
 
-def progress_printer(label: str) -> Callable[[float], None]:
-    """A progress line on stderr every 10 %."""
-    shown = [-1]
-    start = time.monotonic()
-
-    def show(fraction: float) -> None:
-        tenth = int(fraction * 10)
-        if tenth != shown[0]:
-            shown[0] = tenth
-            print(f'\r{label}: {fraction * 100:3.0f} % ({time.monotonic() - start:.1f} s)',
-                  end='\n' if fraction >= 1.0 else '', file=sys.stderr, flush=True)
-    return show
-
-
 BRINGUP_EPILOG = """\
 examples (run ROS processes through tools/loopback-run, which keeps DDS on loopback):
   balancer-bringup straighten                         # Fig. 3 on the graph, bag + plot + metrics
@@ -452,7 +439,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     label = f'{scenario.name} [{params[CONTROLLER]["controller"]}, {args.mode}]'
     try:
         result = run_graph(scenario, params, bag, single_process=args.single_process,
-                           progress=progress_printer(label) if long_run else None)
+                           progress=Progress(label) if long_run else None)
     except BalancerError as error:
         print(f'error: {error}', file=sys.stderr)
         return 3

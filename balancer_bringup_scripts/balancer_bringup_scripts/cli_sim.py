@@ -9,13 +9,12 @@ import argparse
 import json
 import math
 import sys
-import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
 from balancer_bringup_scripts.bag import write_trace_bag
-from balancer_bringup_scripts.cli_common import run_handler
+from balancer_bringup_scripts.cli_common import Progress, run_handler
 from balancer_bringup_scripts.fast_sim import ENGINES
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
@@ -54,27 +53,6 @@ The scenario file format is described in docs/scenarios.md.
 
 ANGLE_OPTIONS = ('--q2d',)
 """Options whose value may be a negative angle."""
-
-
-class Progress:
-    """Prints a progress line on stderr for runs long enough to make a person wait."""
-
-    def __init__(self, label: str, enabled: bool) -> None:
-        self.label = label
-        self.enabled = enabled
-        self.start = time.perf_counter()
-        self._shown = -1
-
-    def __call__(self, fraction: float) -> None:
-        """Report the fraction done (0..1), at most every 10 %."""
-        tenth = int(fraction * 10)
-        if not self.enabled or tenth == self._shown:
-            return
-        self._shown = tenth
-        elapsed = time.perf_counter() - self.start
-        end = '\n' if fraction >= 1.0 else ''
-        print(f'\r{self.label}: {fraction * 100:3.0f} % ({elapsed:.1f} s)', end=end,
-              file=sys.stderr, flush=True)
 
 
 def run_labelled(runs: Sequence[tuple[str, Scenario]], quiet: bool,
