@@ -1,4 +1,4 @@
-"""Test-wide settings: ROS tests run only on a loopback-only network, over one DDS transport."""
+"""Test-wide settings: the tests that start rclpy run only on a loopback-only network."""
 
 from __future__ import annotations
 
@@ -6,10 +6,6 @@ import os
 import socket
 
 import pytest
-
-from balancer_bringup_scripts.bringup import use_loopback_transport
-
-use_loopback_transport()
 
 
 def loopback_only() -> bool:

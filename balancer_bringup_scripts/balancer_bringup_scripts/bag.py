@@ -300,6 +300,10 @@ def read_trace_bag(folder: Path) -> Trace:
     if not meta and fall is not None:
         meta = {'fall_time': fall[0], 'fall_reason': fall[1]}
     rows = np.asarray(samples[JOINT_STATES].stamps, dtype=np.int64)
+    # A row is complete once the plant's status for it is in: a bag cut short (a stop, a kill)
+    # can end between a step's joint states and its status.
+    statuses = samples[PLANT_STATUS].stamps
+    rows = rows[rows <= max(statuses)] if statuses else rows[:0]
     values: dict[str, Any] = {name: samples[topic].held(name, rows)
                               for name, topic in COLUMN_SOURCES.items()}
     return Trace(**values, **meta)

@@ -132,22 +132,6 @@ class Children:
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 """Signals that end a run cleanly (children stopped, bag closed, metrics printed)."""
 
-DDS_TRANSPORT_VARIABLE = 'FASTDDS_BUILTIN_TRANSPORTS'
-DDS_TRANSPORT = 'UDPv4'
-
-
-def use_loopback_transport() -> None:
-    """Make Fast DDS use UDP (on loopback) instead of shared memory, unless the user chose.
-
-    Measured here, a 10 s lockstep run is as fast over UDPv4 as over shared memory (14.4 s and
-    14.6 s wall, separate processes with recording), and UDP leaves no /dev/shm/fastrtps_* files
-    behind even when a process is killed. With shared memory, a second graph started in the same
-    Python process (after rclpy was used once) lost its first command; over UDP it does not.
-    Set FASTDDS_BUILTIN_TRANSPORTS yourself (e.g. SHM or DEFAULT) to choose otherwise.
-    """
-    os.environ.setdefault(DDS_TRANSPORT_VARIABLE, DDS_TRANSPORT)
-
-
 class Graph:
     """One run of the graph: the rclpy context, the executor thread, the nodes, the recorder."""
 
@@ -157,7 +141,6 @@ class Graph:
         self.params = params
         self.params_file = work / 'graph_params.yaml'
         self.params_file.write_text(params_yaml(params), encoding='utf-8')
-        use_loopback_transport()
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.executor = EventsExecutor(context=self.context)
@@ -440,10 +423,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         result = run_graph(scenario, params, bag, single_process=args.single_process,
                            progress=Progress(label) if long_run else None)
+        return report(result, scenario, str(params[CONTROLLER]['controller']))
     except BalancerError as error:
         print(f'error: {error}', file=sys.stderr)
         return 3
-    return report(result, scenario, str(params[CONTROLLER]['controller']))
 
 
 def report(result: RunResult, scenario: Scenario, controller: str) -> int:

@@ -30,7 +30,7 @@ from balancer_plant.node_support import SCHEDULE_QOS, stamp_to_ns
 
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20_000,
                         reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Per-step topics: a deep reader queue, so a recorder that falls behind loses nothing."""
 
 

@@ -40,8 +40,12 @@ Value = bool | int | float | str
 
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
-"""Per-step topics: reliable, keep last 100 (lockstep sends one message per step and waits)."""
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Per-step topics: reliable, keep last 100 (lockstep sends one message per step and waits).
+
+Transient local: a reader whose match with a writer completes after the writer's first samples
+(discovery is per pair of endpoints and can lag the graph-level counts the bringup checks) still
+receives them, so the first lockstep step cannot be lost to a discovery race under load."""
 SCHEDULE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
