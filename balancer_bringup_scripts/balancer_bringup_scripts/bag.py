@@ -44,7 +44,6 @@ from balancer_bringup_scripts.topics import (
     JOINT_NAMES,
     JOINT_STATES,
     JOINT_STATES_ESTIMATED,
-    JOINT_STATES_MEASURED,
     JOINT_STATES_REFERENCE,
     PLANT_STATUS,
     RUN_INFO,
@@ -84,7 +83,6 @@ class JointColumns:
 
 JOINT_TOPICS: dict[str, JointColumns] = {
     JOINT_STATES: JointColumns(JOINT_NAMES, ('q1', 'q2'), ('q1_dot', 'q2_dot')),
-    JOINT_STATES_MEASURED: JointColumns(JOINT_NAMES, ('q1_measured', 'q2_measured')),
     JOINT_STATES_ESTIMATED: JointColumns(JOINT_NAMES, ('q1_measured', 'q2_measured'),
                                          ('q1_dot_estimated', 'q2_dot_estimated')),
     JOINT_STATES_REFERENCE: JointColumns(JOINT_NAMES[1:], ('q2_ref',), ('q2_ref_dot',)),

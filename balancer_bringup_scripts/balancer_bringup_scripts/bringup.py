@@ -59,7 +59,6 @@ from balancer_bringup_scripts.topics import (
     HIP_COMMAND,
     JOINT_STATES,
     JOINT_STATES_ESTIMATED,
-    JOINT_STATES_MEASURED,
     JOINT_STATES_REFERENCE,
     PLANT_STATUS,
 )
@@ -71,8 +70,8 @@ MODULES = {PLANT: 'balancer_plant.plant_node', SENSORS: 'balancer_control.sensor
            CONTROLLER: 'balancer_control.controller_node',
            REFERENCE: 'balancer_bringup_scripts.reference_node'}
 """The module each node runs from (``python -m``), by node name."""
-STEP_TOPICS = (JOINT_STATES, JOINT_STATES_MEASURED, JOINT_STATES_ESTIMATED,
-               JOINT_STATES_REFERENCE, CONTROLLER_STATE, HIP_COMMAND, PLANT_STATUS)
+STEP_TOPICS = (JOINT_STATES, JOINT_STATES_ESTIMATED, JOINT_STATES_REFERENCE, CONTROLLER_STATE,
+               HIP_COMMAND, PLANT_STATUS)
 """One message per step on each: what the recorder must have before the bag is closed."""
 CONNECT_TIMEOUT = 60.0
 """Bound (s) on discovery, on the reference reaching the controller, and on draining the bag."""
@@ -233,7 +232,7 @@ class Graph:
         """Wait until every topic is matched and the controller holds the whole reference."""
         node = self.client_node
         needed = {JOINT_STATES: 2, JOINT_STATES_ESTIMATED: 2, HIP_COMMAND: 2,
-                  JOINT_STATES_REFERENCE: 2, JOINT_STATES_MEASURED: 1, CONTROLLER_STATE: 1,
+                  JOINT_STATES_REFERENCE: 2, CONTROLLER_STATE: 1,
                   PLANT_STATUS: 1}
 
         def matched() -> bool:

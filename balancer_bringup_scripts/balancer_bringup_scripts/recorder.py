@@ -1,12 +1,16 @@
 """The bringup's recorder: raw subscriptions to every graph topic, CDR bytes into an MCAP bag.
 
-Lives in the bringup process (a separate recorder process costs throughput on 2 cores). Log times
-are the sim time of the latest /clock; read_trace_bag uses the header stamps, as for any bag.
+Lives in the bringup process (a separate recorder process costs throughput on 2 cores). A
+per-step message's log time is its own stamp (the sim time it belongs to), read from the CDR
+bytes without deserialising; markers, setpoints and trajectories take the latest step's. Only
+the last /plant_status is deserialised, when the bringup asks for it: nothing per message but a
+copy into the bag.
 """
 
 from __future__ import annotations
 
 import importlib
+import struct
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -20,18 +24,31 @@ from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag_types import balancer_typestore
 from balancer_bringup_scripts.topics import (
     BALANCE_SETPOINT,
-    CLOCK,
     GRAPH_TOPIC_TYPES,
     HIP_TRAJECTORY,
     PLANT_STATUS,
+    ROBOT_MARKERS,
     RUN_INFO,
 )
-from balancer_plant.node_support import SCHEDULE_QOS, stamp_to_ns
+from balancer_plant.node_support import SCHEDULE_QOS
 
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20_000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Per-step topics: a deep reader queue, so a recorder that falls behind loses nothing."""
+
+
+LOGGED_AT_ARRIVAL = frozenset({ROBOT_MARKERS, BALANCE_SETPOINT, HIP_TRAJECTORY})
+"""Topics logged at the latest step's time: no stamp (markers), or one that names when the
+reference takes effect rather than when it was sent."""
+_STAMP = {0: struct.Struct('>iI'), 1: struct.Struct('<iI')}
+"""sec, nanosec after the 4-byte CDR encapsulation header, by its endianness byte."""
+
+
+def cdr_stamp_ns(raw: bytes) -> int:
+    """The stamp (ns) of a CDR message that begins with a Header or a Time, such as /clock."""
+    sec, nanosec = _STAMP[raw[1] & 1].unpack_from(raw, 4)
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 def message_class(msgtype: str) -> Any:
@@ -54,11 +71,11 @@ class Recorder(Node):
         self.writer.open()
         self.counts: Counter[str] = Counter()
         self.sim_ns = 0
-        self.last_status: Any = None
-        self.fall: Any = None
+        """The latest per-step stamp recorded (ns): the log time of LOGGED_AT_ARRIVAL topics."""
         self.connections = {}
         self._status_type = message_class(GRAPH_TOPIC_TYPES[PLANT_STATUS])
-        self._clock_type = message_class(GRAPH_TOPIC_TYPES[CLOCK])
+        self._status_raw: bytes | None = None
+        self._status: Any = None
         for topic, msgtype in GRAPH_TOPIC_TYPES.items():
             if topic == RUN_INFO:
                 continue
@@ -69,19 +86,40 @@ class Recorder(Node):
             self.create_subscription(message_class(msgtype), topic, self._writer_for(topic),
                                      SCHEDULE_QOS if latched else RECORD_QOS, raw=True)
 
+    @property
+    def last_status(self) -> Any:
+        """The latest /plant_status message (deserialised on demand), or None before the first."""
+        raw = self._status_raw
+        if raw is not None and (self._status is None or self._status[0] is not raw):
+            self._status = (raw, deserialize_message(raw, self._status_type))
+        return None if self._status is None else self._status[1]
+
+    @property
+    def fall(self) -> Any:
+        """The /plant_status that reported the fall, or None: the plant's last one, if fallen."""
+        status = self.last_status
+        return status if status is not None and status.fallen else None
+
     def _writer_for(self, topic: str) -> Any:
         connection = self.connections[topic]
+        write = self.writer.write
+        counts = self.counts
 
-        def record(raw: bytes) -> None:
-            if topic == CLOCK:
-                self.sim_ns = stamp_to_ns(deserialize_message(raw, self._clock_type).clock)
-            elif topic == PLANT_STATUS:
-                status = deserialize_message(raw, self._status_type)
-                self.last_status = status
-                if status.fallen and self.fall is None:
-                    self.fall = status
-            self.writer.write(connection, self.sim_ns, bytes(raw))
-            self.counts[topic] += 1
+        if topic in LOGGED_AT_ARRIVAL:
+            def record(raw: bytes) -> None:
+                write(connection, self.sim_ns, raw)
+                counts[topic] += 1
+        elif topic == PLANT_STATUS:
+            def record(raw: bytes) -> None:
+                self.sim_ns = cdr_stamp_ns(raw)
+                write(connection, self.sim_ns, raw)
+                self._status_raw = raw
+                counts[topic] += 1
+        else:
+            def record(raw: bytes) -> None:
+                self.sim_ns = cdr_stamp_ns(raw)
+                write(connection, self.sim_ns, raw)
+                counts[topic] += 1
         return record
 
     def close(self, run_info: str) -> Path:

@@ -13,7 +13,8 @@ JOINT_STATES = '/joint_states'
 """sensor_msgs/JointState: the true state at the stamp; effort = [0, hip torque applied over the
 period that ended there] (rad, rad/s, N m)."""
 JOINT_STATES_MEASURED = '/joint_states/measured'
-"""sensor_msgs/JointState: encoder readings, positions only (rad)."""
+"""sensor_msgs/JointState: encoder readings, positions only (rad); the sensor node publishes it
+only with publish_measured:=true (the readings are the positions of /joint_states/estimated)."""
 JOINT_STATES_ESTIMATED = '/joint_states/estimated'
 """sensor_msgs/JointState: what the controller used: measured positions, estimated velocities."""
 JOINT_STATES_REFERENCE = '/joint_states/reference'
@@ -38,7 +39,6 @@ RUN_INFO = '/run_info'
 TOPIC_TYPES: dict[str, str] = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     JOINT_STATES: 'sensor_msgs/msg/JointState',
-    JOINT_STATES_MEASURED: 'sensor_msgs/msg/JointState',
     JOINT_STATES_ESTIMATED: 'sensor_msgs/msg/JointState',
     JOINT_STATES_REFERENCE: 'sensor_msgs/msg/JointState',
     BALANCE_SETPOINT: 'balancer_msgs/msg/BalanceSetpoint',
@@ -51,7 +51,9 @@ TOPIC_TYPES: dict[str, str] = {
 
 GRAPH_TOPIC_TYPES: dict[str, str] = {
     **TOPIC_TYPES,
+    JOINT_STATES_MEASURED: 'sensor_msgs/msg/JointState',
     HIP_TRAJECTORY: 'trajectory_msgs/msg/JointTrajectory',
     ROBOT_MARKERS: 'visualization_msgs/msg/MarkerArray',
 }
-"""Every topic of the running graph (what the bringup records): the bag's topics and two more."""
+"""Every topic of the running graph (what the bringup records): the bag's topics and the optional
+ones (/joint_states/measured only with the sensor's publish_measured, trajectories, markers)."""

@@ -1,6 +1,9 @@
 """The sensor node: /joint_states (true) -> encoders and observers -> measured and estimated states.
 
-Owns a SensorStage (Sects. 7.2 iii-iv, 7.3); both outputs carry the stamp of the true state.
+Owns a SensorStage (Sects. 7.2 iii-iv, 7.3); its outputs carry the stamp of the true state.
+/joint_states/estimated holds the encoder readings as positions (SensorSample.estimate), so the
+positions-only /joint_states/measured is a duplicate, published only with publish_measured:=true
+(one message fewer per step: each costs every node and the recorder time, docs/performance.md).
 """
 
 from __future__ import annotations
@@ -47,6 +50,8 @@ PARAMS: list[Param] = [
     Param('encoders.enabled', False, '', 'quantising, biased encoders (else the true angles)'),
     *(param for joint, paper in JOINTS.items() for param in _encoder_params(joint, paper)),
     Param('observer.enabled', False, '', 'Harnefors-Nee velocity observers (else true rates)'),
+    Param('publish_measured', False, '', 'also publish the encoder readings alone on '
+          '/joint_states/measured (they are the positions of /joint_states/estimated)'),
     Param('observer.rho', PAPER_RHO, '1/s', 'observer gain rho (0 < rho Ts < 2)', minimum=0.0,
           maximum=1e6, exclusive_minimum=True),
 ]
@@ -75,8 +80,9 @@ class SensorNode(Node):
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
         self.table = ParameterTable(self, PARAMS, check=self._check)
         self.stage = build_sensors(self.table.values)
-        self.measured_pub = self.create_publisher(JointStateMsg, '/joint_states/measured',
-                                                  STREAM_QOS)
+        self.measured_pub = (self.create_publisher(JointStateMsg, '/joint_states/measured',
+                                                   STREAM_QOS)
+                             if self.table['publish_measured'] else None)
         self.estimated_pub = self.create_publisher(JointStateMsg, '/joint_states/estimated',
                                                    STREAM_QOS)
         self.create_subscription(JointStateMsg, '/joint_states', self._on_state, STREAM_QOS)
@@ -100,8 +106,9 @@ class SensorNode(Node):
         sample = self.stage.sample(JointState(pos[i], pos[j], vel[i], vel[j]))
         ns = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
         estimate = sample.estimate
-        self.measured_pub.publish(joint_state(ns, JOINT_NAMES,
-                                              (sample.q1_measured, sample.q2_measured)))
+        if self.measured_pub is not None:
+            self.measured_pub.publish(joint_state(ns, JOINT_NAMES,
+                                                  (sample.q1_measured, sample.q2_measured)))
         self.estimated_pub.publish(joint_state(ns, JOINT_NAMES, (estimate.q1, estimate.q2),
                                                (estimate.q1_dot, estimate.q2_dot)))
 

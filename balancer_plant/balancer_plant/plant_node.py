@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from dataclasses import asdict
 
 from rclpy.node import Node
 from rclpy.timer import Timer
@@ -37,11 +36,13 @@ from balancer_plant.node_support import (
     stamp_to_ns,
 )
 from balancer_plant.param_tree import UNITS, flatten, rebuild
-from balancer_plant.plant_stage import DrivenPlant, PlantStage, TorqueSource
+from balancer_plant.plant_stage import DrivenPlant, PeriodRecord, PlantStage, TorqueSource
 
 JOINT_NAMES = ('foot', 'hip')
 """sensor_msgs/JointState names of q1 and q2 (as balancer_bringup_scripts.topics.JOINT_NAMES)."""
 _UPRIGHT_Q1 = RobotModel(TABLE1_SIMULATOR).balanced_q1(0.0)
+_NO_PERIOD = PeriodRecord(hip_torque=0.0)
+"""The status fields of a message that reports no step (a fall or a fault)."""
 
 
 def _dataclass_params(values: dict[str, Value], what: str) -> list[Param]:
@@ -63,6 +64,9 @@ PARAMS: list[Param] = [
     Param('command_timeout', 5.0, 's', 'lockstep: wall-clock wait for a step\'s command before '
           'the plant reports the missing input and stops', minimum=0.0, exclusive_minimum=True,
           maximum=3600.0, read_only=False),
+    Param('clock_every', 10, '1', 'publish /clock every this many steps (100 Hz at 1 kHz: '
+          'for sim-time tools; the lockstep handshake uses the stamps, not /clock)', minimum=1,
+          maximum=1_000_000, read_only=False),
     Param('marker_every', 20, '1', 'publish /robot_markers every this many steps', minimum=1,
           maximum=1_000_000, read_only=False),
     Param('initial.q1', _UPRIGHT_Q1, 'rad', 'initial passive-joint angle from the ground'),
@@ -154,7 +158,8 @@ class PlantNode(Node):
             self.get_logger().warning(f'fell at t = {t:.3f} s: {reason}')
             self.status_pub.publish(self._status(ns, fallen=reason))
             return
-        self.clock_pub.publish(Clock(clock=stamp(ns)))
+        if self.k % int(self.table['clock_every']) == 0:
+            self.clock_pub.publish(Clock(clock=stamp(ns)))
         self.joint_pub.publish(joint_state(ns, JOINT_NAMES, state[:2], state[2:],
                                            (0.0, self._applied)))
         if self.k % int(self.table['marker_every']) == 0:
@@ -212,15 +217,12 @@ class PlantNode(Node):
         self.k += 1
         self._publish_sample()
 
-    def _status(self, ns: int, *, record: object | None = None, fallen: str = '',
+    def _status(self, ns: int, *, record: PeriodRecord = _NO_PERIOD, fallen: str = '',
                 fault: str = '') -> PlantStatus:
-        values = asdict(record) if record is not None else {}  # type: ignore[call-overload]
         message = PlantStatus(
-            sim_time=self.k * self.period, step=self.k,
-            motor_voltage=float(values.get('voltage', 0.0)),
-            motor_current=float(values.get('current', 0.0)),
-            servo_saturated=bool(values.get('saturated', False)), fallen=bool(fallen),
-            fall_reason=fallen, hip_torque=float(values.get('hip_torque', 0.0)),
+            sim_time=self.k * self.period, step=self.k, motor_voltage=float(record.voltage),
+            motor_current=float(record.current), servo_saturated=bool(record.saturated),
+            fallen=bool(fallen), fall_reason=fallen, hip_torque=float(record.hip_torque),
             q1_reference=self.q1_reference, late_commands=self.late,
             missing_commands=self.missing, fault=fault)
         message.header.stamp = stamp(ns)
