@@ -1,12 +1,12 @@
 """The bare message capacity of the graph's executor: a ring of nodes that only forward.
 
 Member i subscribes to /ring/hop_i and publishes what it receives to /ring/hop_i+1; member 0
-closes the ring, counts laps and starts the next one. Three members make the three hops of a lockstep step
-(plant -> sensor -> controller -> plant), with the same message type (sensor_msgs/JointState),
-QoS (STREAM_QOS) and executor (EventsExecutor) as the balancer's nodes, so laps per second is
-the step rate the graph could reach if its nodes did nothing but forward. Run inside the
-loopback-only namespace (bench/ros_lockstep.py is); ``python -P bench/ros_ring.py --member I``
-is one member process.
+closes the ring, counts laps and starts the next one. Three members make the three hops of a
+lockstep step (plant -> sensor -> controller -> plant), with the same message type
+(sensor_msgs/JointState), QoS (STREAM_QOS) and executor (EventsExecutor) as the balancer's nodes,
+so laps per second is the step rate the graph could reach if its nodes did nothing but forward.
+Run inside the loopback-only namespace (bench/ros_lockstep.py is);
+``python -P bench/ros_ring.py --member I`` is one member process.
 """
 
 from __future__ import annotations

@@ -283,3 +283,19 @@ def test_realtime_mode_runs_on_the_wall_clock_and_counts_late_commands(tmp_path:
     trace = read_trace_bag(bag)
     assert not trace.fell
     assert trace.t[-1] == pytest.approx(2.0)
+
+
+def test_no_bag_runs_the_graph_and_records_nothing(tmp_path: Path) -> None:
+    """--no-bag: every step runs, nothing is written; a fall still exits 1 with its time."""
+    result = run_bringup('straighten', '--no-bag', '--duration', '0.5', '--single-process',
+                         cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert 'no bag (--no-bag): 501 steps' in result.stdout
+    assert list(tmp_path.iterdir()) == []
+    scenario_file = tmp_path / 'fall.yaml'
+    scenario_file.write_text(FALLING, encoding='utf-8')
+    fell = run_bringup(str(scenario_file), '--no-bag', '--single-process', cwd=tmp_path)
+    offline = simulate(load_scenario(str(scenario_file)))
+    assert fell.returncode == 1, fell.stderr
+    assert f'FELL at t = {offline.fall_time:.3f} s' in fell.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['fall.yaml']

@@ -85,9 +85,13 @@ class GraphError(BalancerError):
 class RunResult:
     """How a run ended: the bag, its trace, a fault if the graph failed."""
 
-    bag: Path
+    bag: Path | None
+    """None for a run without a bag (``--no-bag``)."""
     trace: Trace
+    """Read back from the bag; without one, no rows (only the fall, if any)."""
     fault: str = ''
+    steps: int = 0
+    """Steps the plant reported (/plant_status)."""
 
 
 class Children:
@@ -134,7 +138,7 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 class Graph:
     """One run of the graph: the rclpy context, the executor thread, the nodes, the recorder."""
 
-    def __init__(self, scenario: Scenario, params: GraphParams, bag: Path, *,
+    def __init__(self, scenario: Scenario, params: GraphParams, bag: Path | None, *,
                  single_process: bool, work: Path) -> None:
         self.scenario = scenario
         self.params = params
@@ -231,9 +235,12 @@ class Graph:
     def connect(self) -> None:
         """Wait until every topic is matched and the controller holds the whole reference."""
         node = self.client_node
-        needed = {JOINT_STATES: 2, JOINT_STATES_ESTIMATED: 2, HIP_COMMAND: 2,
-                  JOINT_STATES_REFERENCE: 2, CONTROLLER_STATE: 1,
-                  PLANT_STATUS: 1}
+        # Subscribers among the nodes; the recorder adds one (only to /plant_status without a bag).
+        readers = {JOINT_STATES: 1, JOINT_STATES_ESTIMATED: 1, HIP_COMMAND: 1,
+                   JOINT_STATES_REFERENCE: 1, CONTROLLER_STATE: 0, PLANT_STATUS: 0}
+        recording = self.recorder.writer is not None
+        needed = {topic: count + (1 if recording or topic == PLANT_STATUS else 0)
+                  for topic, count in readers.items()}
 
         def matched() -> bool:
             return all(node.count_subscribers(topic) >= count and node.count_publishers(topic)
@@ -292,6 +299,8 @@ class Graph:
 
     def drain(self) -> None:
         """Wait until the recorder holds every step's message on every per-step topic."""
+        if self.recorder.writer is None:
+            return
         counts = self.recorder.counts
         status = self.recorder.last_status
         rows = 0 if status is None else int(status.step) + (0 if status.fallen else 1)
@@ -301,7 +310,7 @@ class Graph:
         self.wait_for(complete, CONNECT_TIMEOUT, f'the recorder to receive all {rows} steps',
                       check_children=False)
 
-    def close(self, run_info: str) -> Path:
+    def close(self, run_info: str) -> Path | None:
         """Stop the nodes and the executor, close the bag, shut rclpy down."""
         self.children.stop()
         self.executor.shutdown()
@@ -327,9 +336,13 @@ def describe(scenario: Scenario, recorder: Recorder, controller: str) -> str:
     return run_info_json(trace)
 
 
-def run_graph(scenario: Scenario, params: GraphParams, bag: Path, *, single_process: bool,
-              progress: Callable[[float], None] | None = None) -> RunResult:
-    """Run the scenario on the graph, recording into ``bag``; the trace read back from it."""
+def run_graph(scenario: Scenario, params: GraphParams, bag: Path | None, *,
+              single_process: bool, progress: Callable[[float], None] | None = None
+              ) -> RunResult:
+    """Run the scenario on the graph, recording into ``bag``; the trace read back from it.
+
+    ``bag`` None records nothing (the trace then has no rows, only the fall if there was one).
+    """
     with tempfile.TemporaryDirectory(prefix='balancer-bringup-') as work:
         graph = Graph(scenario, params, bag, single_process=single_process, work=Path(work))
         fault = ''
@@ -345,10 +358,20 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path, *, single_proc
         except GraphError as error:
             fault = str(error)
         finally:
-            graph.close(describe(scenario, graph.recorder, str(params[CONTROLLER]['controller'])))
+            info = describe(scenario, graph.recorder, str(params[CONTROLLER]['controller']))
+            graph.close(info)
             signal.signal(signal.SIGINT, signal.default_int_handler)
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    return RunResult(bag, read_trace_bag(bag), fault)
+    status = graph.recorder.last_status
+    steps = 0 if status is None else int(status.step) + (0 if status.fallen or status.fault
+                                                         else 1)
+    if bag is None:
+        fall = graph.recorder.fall
+        trace = Trace.allocate(0, scenario=scenario.name,
+                               fall_time=None if fall is None else float(fall.sim_time),
+                               fall_reason='' if fall is None else str(fall.fall_reason))
+        return RunResult(None, trace, fault, steps)
+    return RunResult(bag, read_trace_bag(bag), fault, steps)
 
 
 BRINGUP_EPILOG = """\
@@ -377,6 +400,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--imperfect', action='store_true', help='all imperfections of Sect. 7.2')
     parser.add_argument('--bias-deg', type=float, help='q1 encoder bias (deg), Sect. 7.3')
     parser.add_argument('--bag', help='bag folder to record (default out/NAME/bag-TIME)')
+    parser.add_argument('--no-bag', action='store_true',
+                        help='record nothing (no metrics, no plot): the graph alone, faster')
     parser.add_argument('--params', help='ROS params file laid over the scenario\'s parameters')
     parser.add_argument('--duration', type=float, help='simulated time (s); 0 runs until Ctrl-C')
     parser.add_argument('--single-process', action='store_true',
@@ -385,7 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path]:
+def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path | None]:
     """The scenario, the graph's parameters and the bag folder from the command line."""
     forever = args.duration is not None and args.duration == 0
     scenario = load_scenario(args.scenario).with_overrides(
@@ -400,12 +425,16 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path]:
         except OSError as error:
             raise ScenarioError(f'--params: cannot read {path}: {error.strerror}') from None
         params = merged(params, read_params_yaml(text, str(path)))
-    stamp = time.strftime('%Y%m%d-%H%M%S')
-    bag = Path(args.bag) if args.bag else Path('out') / scenario.name / f'bag-{stamp}'
-    if bag.exists():
-        raise ScenarioError(f'--bag: {bag} exists already; choose a new folder')
     if not math.isfinite(float(params[PLANT]['duration'])):
         raise ScenarioError('--duration must be finite')
+    if args.no_bag and args.bag:
+        raise ScenarioError('--bag and --no-bag exclude each other')
+    stamp = time.strftime('%Y%m%d-%H%M%S')
+    bag = Path(args.bag) if args.bag else Path('out') / scenario.name / f'bag-{stamp}'
+    if args.no_bag:
+        return scenario, params, None
+    if bag.exists():
+        raise ScenarioError(f'--bag: {bag} exists already; choose a new folder')
     return scenario, params, bag
 
 
@@ -431,8 +460,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 def report(result: RunResult, scenario: Scenario, controller: str) -> int:
     """Metrics table and plot from the bag; the exit code."""
     trace = result.trace
-    print(f'bag: {result.bag} ({len(trace)} steps)')
-    if len(trace):
+    if result.bag is None:
+        print(f'no bag (--no-bag): {result.steps} steps')
+    else:
+        print(f'bag: {result.bag} ({len(trace)} steps)')
+    if len(trace) and result.bag is not None:
         print(format_table([(controller, compute_metrics(trace))]))
         png = plot_run(trace, result.bag.parent / f'{result.bag.name}.png',
                        title=f'{scenario.name}: {controller} (ROS graph)')

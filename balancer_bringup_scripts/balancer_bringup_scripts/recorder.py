@@ -58,17 +58,23 @@ def message_class(msgtype: str) -> Any:
 
 
 class Recorder(Node):
-    """Writes every message of the graph's topics into an open rosbags Writer."""
+    """Writes every message of the graph's topics into an open rosbags Writer.
 
-    def __init__(self, folder: Path, name: str = 'recorder', **kwargs: object) -> None:
+    Without a folder it records nothing and follows /plant_status alone (the bringup's
+    ``--no-bag``: the end of the run is still known, the cost of recording is not paid).
+    """
+
+    def __init__(self, folder: Path | None, name: str = 'recorder', **kwargs: object) -> None:
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
-        if folder.exists():
-            raise BagError(f'bag folder {folder} exists already; choose a new one')
-        folder.parent.mkdir(parents=True, exist_ok=True)
         self.folder = folder
         self.store = balancer_typestore()
-        self.writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
+        self.writer: Writer | None = None
+        if folder is not None:
+            if folder.exists():
+                raise BagError(f'bag folder {folder} exists already; choose a new one')
+            folder.parent.mkdir(parents=True, exist_ok=True)
+            self.writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
+            self.writer.open()
         self.counts: Counter[str] = Counter()
         self.sim_ns = 0
         """The latest per-step stamp recorded (ns): the log time of LOGGED_AT_ARRIVAL topics."""
@@ -76,6 +82,10 @@ class Recorder(Node):
         self._status_type = message_class(GRAPH_TOPIC_TYPES[PLANT_STATUS])
         self._status_raw: bytes | None = None
         self._status: Any = None
+        if self.writer is None:
+            self.create_subscription(self._status_type, PLANT_STATUS, self._follow_status,
+                                     RECORD_QOS, raw=True)
+            return
         for topic, msgtype in GRAPH_TOPIC_TYPES.items():
             if topic == RUN_INFO:
                 continue
@@ -85,6 +95,10 @@ class Recorder(Node):
                 offered_qos_profiles=[LATCHED] if latched else [])
             self.create_subscription(message_class(msgtype), topic, self._writer_for(topic),
                                      SCHEDULE_QOS if latched else RECORD_QOS, raw=True)
+
+    def _follow_status(self, raw: bytes) -> None:
+        self._status_raw = raw
+        self.counts[PLANT_STATUS] += 1
 
     @property
     def last_status(self) -> Any:
@@ -102,6 +116,7 @@ class Recorder(Node):
 
     def _writer_for(self, topic: str) -> Any:
         connection = self.connections[topic]
+        assert self.writer is not None
         write = self.writer.write
         counts = self.counts
 
@@ -122,8 +137,10 @@ class Recorder(Node):
                 counts[topic] += 1
         return record
 
-    def close(self, run_info: str) -> Path:
-        """Write the run's /run_info message and metadata, and close the bag."""
+    def close(self, run_info: str) -> Path | None:
+        """Write the run's /run_info message and metadata, and close the bag (if recording)."""
+        if self.writer is None:
+            return None
         connection = self.writer.add_connection(RUN_INFO, GRAPH_TOPIC_TYPES[RUN_INFO],
                                                 typestore=self.store,
                                                 offered_qos_profiles=[LATCHED])
