@@ -77,6 +77,28 @@ def step_with_gains(results: dict[str, Any]) -> Judgement:
     return max(values), 20.0, max(values) < 20.0
 
 
+def ros_rtf(case: str, floor: float) -> Callable[[dict[str, Any]], Judgement]:
+    """A lockstep graph case (bench/ros_lockstep.py) at >= ``floor`` x real time, stepping."""
+    def judge(results: dict[str, Any]) -> Judgement:
+        value = _get(results, 'ros_lockstep', 'graph', case, 'rtf')
+        return None if value is None else (value, floor, value >= floor)
+    return judge
+
+
+def ros_ring_ratio(layout: str) -> Callable[[dict[str, Any]], Judgement]:
+    """Bare ring capacity / the recorded graph's rate, <= 2 (the graph's own overhead)."""
+    def judge(results: dict[str, Any]) -> Judgement:
+        value = _get(results, 'ros_lockstep', 'graph', f'{layout}, recording', 'ring_over_graph')
+        return None if value is None else (value, 2.0, value <= 2.0)
+    return judge
+
+
+def realtime_late(results: dict[str, Any]) -> Judgement:
+    """Real-time mode at 1 kHz: late or missing commands under 1 % of the periods."""
+    value = _get(results, 'ros_lockstep', 'realtime', 'late_or_missing_fraction')
+    return None if value is None else (100.0 * value, 1.0, value < 0.01)
+
+
 TARGETS: tuple[Target, ...] = (
     Target('perfect_faster_than_drake', 'perfect model, 1 kHz controller, state every step: '
            'faster than Drake in the same run and >= 300x', perfect_vs_peer, 'x real time'),
@@ -88,6 +110,16 @@ TARGETS: tuple[Target, ...] = (
            imperfect_accuracy('exact_encoders'), 'deg'),
     Target('am_step_with_gains', 'angular_momentum step incl. gain update: < 20 us',
            step_with_gains, 'us'),
+    Target('ros_separate_rtf', 'lockstep graph, separate processes, recording: >= 2x real time',
+           ros_rtf('separate processes, recording', 2.0), 'x real time'),
+    Target('ros_single_rtf', 'lockstep graph, single process, recording: >= 5x real time',
+           ros_rtf('single process, recording', 5.0), 'x real time'),
+    Target('ros_separate_vs_ring', 'separate processes: within 2x of the bare ring capacity',
+           ros_ring_ratio('separate processes'), 'ring / graph'),
+    Target('ros_single_vs_ring', 'single process: within 2x of the bare ring capacity',
+           ros_ring_ratio('single process'), 'ring / graph'),
+    Target('realtime_late', 'real-time mode at 1 kHz: < 1 % late or missing commands',
+           realtime_late, '%'),
 )
 
 

@@ -25,6 +25,7 @@ from rclpy.parameter import Parameter
 
 from balancer_bringup_scripts.bag import read_trace_bag
 from balancer_bringup_scripts.bringup import Graph, describe, run_graph
+from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import PLANT, graph_params, params_yaml
 from balancer_bringup_scripts.metrics import compute_metrics
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
@@ -66,6 +67,11 @@ def test_separate_processes_lockstep_equals_offline_and_leaves_nothing(tmp_path:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         steps = [m.step for _, c, _, m in reader.iter_decoded_messages(topics=['/hip_command'])]
     assert steps == list(range(len(result.trace)))
+    timing = read_command_timing(tmp_path / 'bag')  # lockstep: every step answered, once
+    assert timing.steps == len(result.trace)
+    assert timing.missing == timing.late == 0
+    assert np.all(np.isfinite(timing.latency))
+    assert np.all(timing.latency > 0)
     assert shm_files() <= before  # every node removed its shared-memory files
     children = subprocess.run(['pgrep', '-P', str(os.getpid())], capture_output=True,
                               text=True, check=False)
@@ -283,6 +289,11 @@ def test_realtime_mode_runs_on_the_wall_clock_and_counts_late_commands(tmp_path:
     trace = read_trace_bag(bag)
     assert not trace.fell
     assert trace.t[-1] == pytest.approx(2.0)
+    timing = read_command_timing(bag)
+    assert timing.steps == len(trace)
+    arrived = timing.latency[np.isfinite(timing.latency)]
+    assert len(arrived) == timing.steps - timing.missing  # NaN exactly where none came in time
+    assert np.all(arrived > 0)
 
 
 def test_no_bag_runs_the_graph_and_records_nothing(tmp_path: Path) -> None:

@@ -174,7 +174,8 @@ def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, obj
             header=header, sim_time=t, step=k, motor_voltage=rows['voltage'][k],
             motor_current=rows['current'][k], servo_saturated=rows['saturated'][k] > 0.5,
             fallen=False, fall_reason='', hip_torque=rows['hip_torque'][k],
-            q1_reference=rows['q1_ref'][k], late_commands=0, missing_commands=0, fault='')
+            q1_reference=rows['q1_ref'][k], late_commands=0, missing_commands=0, fault='',
+            command_latency=math.nan)
 
 
 def stamp_ns(t: float) -> int:

@@ -92,6 +92,8 @@ class RunResult:
     fault: str = ''
     steps: int = 0
     """Steps the plant reported (/plant_status)."""
+    stepping_s: float = 0.0
+    """Wall time (s) from the plant's start to the end of the run (start-up excluded)."""
 
 
 class Children:
@@ -346,11 +348,14 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path | None, *,
     with tempfile.TemporaryDirectory(prefix='balancer-bringup-') as work:
         graph = Graph(scenario, params, bag, single_process=single_process, work=Path(work))
         fault = ''
+        stepping = 0.0
         try:
             graph.start_nodes()
             graph.connect()
             graph.start()
+            started = time.perf_counter()
             fault = graph.run(progress)
+            stepping = time.perf_counter() - started
             if not fault:
                 graph.drain()
         except KeyboardInterrupt:
@@ -370,8 +375,8 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path | None, *,
         trace = Trace.allocate(0, scenario=scenario.name,
                                fall_time=None if fall is None else float(fall.sim_time),
                                fall_reason='' if fall is None else str(fall.fall_reason))
-        return RunResult(None, trace, fault, steps)
-    return RunResult(bag, read_trace_bag(bag), fault, steps)
+        return RunResult(None, trace, fault, steps, stepping)
+    return RunResult(bag, read_trace_bag(bag), fault, steps, stepping)
 
 
 BRINGUP_EPILOG = """\
@@ -464,6 +469,10 @@ def report(result: RunResult, scenario: Scenario, controller: str) -> int:
         print(f'no bag (--no-bag): {result.steps} steps')
     else:
         print(f'bag: {result.bag} ({len(trace)} steps)')
+    if result.stepping_s > 0 and result.steps:
+        simulated = (result.steps - 1) * scenario.control_period
+        print(f'stepped in {result.stepping_s:.2f} s wall '
+              f'({simulated / result.stepping_s:.2f}x real time)')
     if len(trace) and result.bag is not None:
         print(format_table([(controller, compute_metrics(trace))]))
         png = plot_run(trace, result.bag.parent / f'{result.bag.name}.png',

@@ -13,3 +13,5 @@ float64 q1_reference    # balanced q1 of the hip reference for the TRUE robot, e
 uint64 late_commands    # real-time mode: commands that arrived after their step was integrated
 uint64 missing_commands # real-time mode: steps integrated without their own command
 string fault            # why the plant stopped without the robot falling (a missing input), or ''
+float64 command_latency # wall time (s) from publishing this step's /joint_states to receiving the
+                        # /hip_command that answers it; NaN if the step ran without it (real-time)

@@ -38,10 +38,14 @@ from balancer_plant.errors import BalancerError
 Value = bool | int | float | str
 """A parameter value of the balancer nodes."""
 
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Per-step topics: reliable, keep last 100 (lockstep sends one message per step and waits).
+"""Per-step topics: reliable, keep last 1000 (lockstep sends one message per step and waits).
+
+A reliable keep-last writer never blocks: a reader that falls more than ``depth`` messages behind
+(the recorder, on a loaded machine, in real-time mode) silently loses the oldest. 1000 is one
+second at 1 kHz of slack for every reader, for a few hundred kB per topic.
 
 Transient local: a reader whose match with a writer completes after the writer's first samples
 (discovery is per pair of endpoints and can lag the graph-level counts the bringup checks) still

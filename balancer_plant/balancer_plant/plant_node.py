@@ -23,6 +23,7 @@ from balancer_msgs.msg import HipCommand, PlantStatus
 from balancer_plant.actuated_plant import ServoPlant
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.fall import fall_reason
+from balancer_plant.latency import CommandLatency
 from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
 from balancer_plant.motor import ActuatorParameters
 from balancer_plant.node_support import (
@@ -104,6 +105,7 @@ class PlantNode(Node):
         self._applied = 0.0
         """Hip torque applied over the last step (N m): the effort of /joint_states."""
         self.waiting_since = time.monotonic()
+        self.latency = CommandLatency()
         self.clock_pub = self.create_publisher(Clock, '/clock', STREAM_QOS)
         self.joint_pub = self.create_publisher(JointStateMsg, '/joint_states', STREAM_QOS)
         self.status_pub = self.create_publisher(PlantStatus, '/plant_status', STREAM_QOS)
@@ -164,7 +166,8 @@ class PlantNode(Node):
                                            (0.0, self._applied)))
         if self.k % int(self.table['marker_every']) == 0:
             self.marker_pub.publish(robot_markers(self.model, state, stamp(ns)))
-        self.waiting_since = time.monotonic()
+        self.waiting_since = now = time.monotonic()
+        self.latency.published(self.k, now)
 
     def _on_reference(self, message: JointStateMsg) -> None:
         if 'hip' in message.name and message.position:
@@ -180,6 +183,7 @@ class PlantNode(Node):
             self._try_advance()
 
     def _on_command(self, message: HipCommand) -> None:
+        self.latency.answered(message.step, time.monotonic())
         if message.step < self.k and self.phase == 'running':
             self.late += 1
         self.command = message
@@ -224,7 +228,7 @@ class PlantNode(Node):
             motor_current=float(record.current), servo_saturated=bool(record.saturated),
             fallen=bool(fallen), fall_reason=fallen, hip_torque=float(record.hip_torque),
             q1_reference=self.q1_reference, late_commands=self.late,
-            missing_commands=self.missing, fault=fault)
+            missing_commands=self.missing, fault=fault, command_latency=self.latency.of(self.k))
         message.header.stamp = stamp(ns)
         return message
 
