@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,7 +24,12 @@ from balancer_bringup_scripts.bringup import run_graph
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import graph_params
 from balancer_bringup_scripts.scenario import load_scenario
-from bench.ros_ring import ring_capacity
+
+try:
+    from bench.ros_ring import ring_capacity
+except ImportError:  # a script run without bench/ installed (make test does not install it)
+    sys.path.append(str(Path(__file__).resolve().parent))
+    from ros_ring import ring_capacity  # type: ignore[import-not-found,no-redef]
 
 LAYOUTS = (('separate processes', False), ('single process', True))
 """(label, single_process) of the graph runs."""

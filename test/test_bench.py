@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import json
+import subprocess
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -54,3 +55,25 @@ def test_smoke_run_writes_json_with_every_section(tmp_path: Path,
     assert results['peer']['drake']['status'] in ('ok', 'skipped')
     assert set(results['targets']) >= {'perfect_faster_than_drake', 'imperfect_rtf',
                                        'imperfect_accuracy', 'am_step_with_gains'}
+
+
+@pytest.mark.ros
+def test_the_ros_benchmark_smoke_run_writes_every_case(tmp_path: Path) -> None:
+    """bench/ros_lockstep.py --smoke: ring, graph and real-time cases, each with its figures."""
+    out = tmp_path / 'ros.json'
+    script = Path(__file__).resolve().parents[1] / 'bench' / 'ros_lockstep.py'
+    done = subprocess.run([sys.executable, '-P', str(script), '--smoke', '--json', str(out)],
+                          capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    results = json.loads(out.read_text(encoding='utf-8'))
+    assert set(results['ring']) == {'separate processes', 'single process'}
+    assert all(ring['laps_per_s'] > 0 for ring in results['ring'].values())
+    assert len(results['graph']) == 4
+    for case in results['graph'].values():
+        assert case['fault'] == ''
+        assert case['steps'] == 301
+        assert case['rtf'] > 0
+    for case in results['realtime_cases'].values():
+        assert case['steps'] == 501
+        assert 0.0 <= case['late_or_missing_fraction'] <= 1.0
+    assert 'bare ring, single process' in done.stdout
