@@ -35,18 +35,24 @@ def mass_matrix(k: Constants, q2: float) -> tuple[float, float, float]:
 
 
 @jitable
+def bias_forces(k: Constants, q1: float, q2: float, w1: float, w2: float
+                ) -> tuple[float, float]:
+    """Velocity-product plus gravity terms (C + G) of eqs (1) and (2), in N m."""
+    _, _, _, c3, c4, c5, g, _ = k
+    s2 = math.sin(q2)
+    g12 = c5 * g * math.cos(q1 + q2)
+    return (-c3 * s2 * (2.0 * w1 * w2 + w2 * w2) + c4 * g * math.cos(q1) + g12,
+            c3 * s2 * w1 * w1 + g12)
+
+
+@jitable
 def forward_dynamics(k: Constants, q1: float, q2: float, w1: float, w2: float,
                      torque: float) -> tuple[float, float]:
-    """Joint accelerations (q1'', q2'') for a hip torque, solving eqs (1)-(2)."""
-    _, c1, c2, c3, c4, c5, g, hip_inertia = k
-    cos2 = math.cos(q2)
-    s2 = math.sin(q2)
-    h11 = c1 + c2 + 2.0 * c3 * cos2
-    h12 = c2 + c3 * cos2
-    h22 = c2 + hip_inertia
-    g12 = c5 * g * math.cos(q1 + q2)
-    r1 = c3 * s2 * (2.0 * w1 * w2 + w2 * w2) - c4 * g * math.cos(q1) - g12
-    r2 = torque - c3 * s2 * w1 * w1 - g12
+    """Joint accelerations (q1'', q2'') for a hip torque, solving eqs (1)-(2): H q'' = tau - b."""
+    h11, h12, h22 = mass_matrix(k, q2)
+    b1, b2 = bias_forces(k, q1, q2, w1, w2)
+    r1 = -b1
+    r2 = torque - b2
     det = h11 * h22 - h12 * h12
     return (h22 * r1 - h12 * r2) / det, (h11 * r2 - h12 * r1) / det
 

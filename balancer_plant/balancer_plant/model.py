@@ -167,13 +167,8 @@ class RobotModel:
 
     def bias_forces(self, state: JointState) -> tuple[float, float]:
         """Velocity-product plus gravity terms (C + G) of eqs (1) and (2), in N m."""
-        k = self.k
         q1, q2, w1, w2 = state
-        s2 = math.sin(q2)
-        g12 = k.c5 * k.g * math.cos(q1 + q2)
-        b1 = -k.c3 * s2 * (2.0 * w1 * w2 + w2 * w2) + k.c4 * k.g * math.cos(q1) + g12
-        b2 = k.c3 * s2 * w1 * w1 + g12
-        return b1, b2
+        return dynamics.bias_forces(self.constants, q1, q2, w1, w2)
 
     def forward_dynamics(self, state: JointState, torque: float) -> tuple[float, float]:
         """Joint accelerations (q1'', q2'') for a hip torque, solving eqs (1)-(2)."""
