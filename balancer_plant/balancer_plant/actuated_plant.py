@@ -112,7 +112,7 @@ class ServoPlant:
             # Predicted hip acceleration: V and phi' vary linearly over the substep.
             _, alpha = model.forward_dynamics(state, gearbox.joint_torque(kt * current, speed))
             rate = 0.0
-            if not clipped:
+            if not clipped and servo.enabled:
                 end = voltage + h * (gains.ki * error - gains.kp * alpha)
                 end = max(-gains.voltage_limit, min(gains.voltage_limit, end))
                 rate = (end - voltage) / h
@@ -136,4 +136,11 @@ class ServoPlant:
         self.state = state
         self.current = ledger.current = current
         return PeriodRecord(hip_torque=torque_sum / substeps, voltage=voltage_sum / substeps,
-                            current=start_current, saturated=saturated)
+                            current=start_current, saturated=saturated,
+                            safe_state=not servo.enabled)
+
+    def switch_off(self) -> None:
+        """Safe state behind the servo: servo off, 0 V on the motor (not zero torque: the
+        shorted motor brakes the hip through the gearbox, about -0.4 to -0.58 N m s/rad times
+        q2' at the joint, and holds nothing against gravity)."""
+        self.servo.switch_off()

@@ -204,9 +204,13 @@ class PiVelocityServo:
         self.parameters = parameters
         self.integral = integral
         """z: the integrated velocity error (rad)."""
+        self.enabled = True
+        """False once switched off: 0 V out, z frozen."""
 
     def output(self, error: float) -> tuple[float, bool, bool]:
         """Voltage for a velocity error (rad/s); whether it saturated; whether z integrates."""
+        if not self.enabled:
+            return 0.0, False, False
         p = self.parameters
         demand = p.kp * error + p.ki * self.integral
         if demand > p.voltage_limit:
@@ -214,6 +218,11 @@ class PiVelocityServo:
         if demand < -p.voltage_limit:
             return -p.voltage_limit, True, error > 0.0
         return demand, False, True
+
+    def switch_off(self) -> None:
+        """Servo off: the drive puts 0 V on the motor from now on (its windings shorted through
+        the bridge, so the back-EMF brakes the motor), and z stops integrating."""
+        self.enabled = False
 
     def preset(self, voltage: float) -> None:
         """Set z so that a zero error outputs ``voltage`` (a servo already holding a load)."""

@@ -5,6 +5,10 @@ computes command u_k from those samples. Without delay, u_k drives the plant ove
 [t_k, t_{k+1}) (the perfect case of Sect. 7.1). With delay, u_k takes effect at t_{k+1} and is
 held over [t_{k+1}, t_{k+2}); over [t_0, t_1) the plant gets its hold command (the torque, or
 the hip velocity, that keeps the hip as it was at t_0).
+
+Offline, an optional :class:`~balancer_plant.link_faults.CommandLink` in front generalises the
+delay: link delay and loss as the real-time plant node sees them, with its command watchdog,
+which switches the plant to its safe state (``switch_off``).
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from balancer_plant.errors import ParameterError
+from balancer_plant.link_faults import CommandLink
 from balancer_plant.model import JointState, RobotModel
 from balancer_plant.plant import TorquePlant
 
@@ -29,6 +34,8 @@ class PeriodRecord:
     """Motor current at t_k (A); zero without a motor."""
     saturated: bool = False
     """Whether the servo voltage was at its limit at any time in the period."""
+    safe_state: bool = False
+    """Whether the actuator was in its safe state (switched off by the watchdog)."""
 
 
 class DrivenPlant(Protocol):
@@ -48,12 +55,17 @@ class DrivenPlant(Protocol):
     def advance(self, command: float, period: float) -> PeriodRecord:
         """Integrate one period (s) with the command held."""
 
+    def switch_off(self) -> None:
+        """The actuator's safe state from now on, whatever the command (latched)."""
+
 
 class TorqueSource:
     """The robot driven by an ideal torque source (Sect. 7.1): the command is the hip torque."""
 
     def __init__(self, model: RobotModel, state: JointState, substeps: int = 1) -> None:
         self.plant = TorquePlant(model, state, substeps)
+        self.off = False
+        """Switched off (the safe state): zero hip torque whatever the command."""
 
     @property
     def model(self) -> RobotModel:
@@ -70,17 +82,28 @@ class TorqueSource:
         return self.plant.model.hip_torque_for_acceleration(self.plant.state, 0.0)
 
     def advance(self, command: float, period: float) -> PeriodRecord:
-        """RK4 over one period with the torque (N m) held."""
+        """RK4 over one period with the torque (N m) held (zero once switched off)."""
+        if self.off:
+            self.plant.advance(0.0, period)
+            return PeriodRecord(hip_torque=0.0, safe_state=True)
         self.plant.advance(command, period)
         return PeriodRecord(hip_torque=command)
+
+    def switch_off(self) -> None:
+        """Safe state of a torque source: zero hip torque from now on."""
+        self.off = True
 
 
 class PlantStage:
     """A driven plant behind an optional one-period computation delay (Sect. 7.2 i)."""
 
-    def __init__(self, plant: DrivenPlant, *, delay: bool = False) -> None:
+    def __init__(self, plant: DrivenPlant, *, delay: bool = False,
+                 link: CommandLink | None = None) -> None:
         self.plant = plant
         self.delay = delay
+        self.link = link
+        self.switched_off = False
+        """Whether the actuator is in its safe state (latched)."""
         self._pending = plant.hold_command() if delay else 0.0
 
     @property
@@ -97,6 +120,25 @@ class PlantStage:
         """Apply the command computed now (or, with delay, the previous one) for one period."""
         if not period > 0.0:
             raise ParameterError(f'plant time step must be positive, got {period} s')
+        if self.link is not None:
+            command = self.link.transfer(command)
+            if self.link.tripped and not self.switched_off:
+                self.switch_off()
         if self.delay:
             command, self._pending = self._pending, command
         return self.plant.advance(command, period)
+
+    def switch_off(self) -> None:
+        """Put the actuator in its safe state for good (the command watchdog's action)."""
+        self.switched_off = True
+        self.plant.switch_off()
+
+    @property
+    def late_commands(self) -> int:
+        """Offline behind a link: commands delivered after their step (0 without a link)."""
+        return 0 if self.link is None else self.link.late
+
+    @property
+    def missing_commands(self) -> int:
+        """Offline behind a link: steps integrated without their own command (0 without)."""
+        return 0 if self.link is None else self.link.missing
