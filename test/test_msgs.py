@@ -35,7 +35,8 @@ FIELDS: dict[type[Any], dict[str, str]] = {
         'header': HEADER, 'sim_time': 'double', 'step': 'uint64', 'motor_voltage': 'double',
         'motor_current': 'double', 'servo_saturated': 'boolean', 'fallen': 'boolean',
         'fall_reason': 'string', 'hip_torque': 'double', 'q1_reference': 'double',
-        'late_commands': 'uint64', 'missing_commands': 'uint64', 'fault': 'string'},
+        'late_commands': 'uint64', 'missing_commands': 'uint64', 'fault': 'string',
+        'safe_state': 'boolean', 'safe_state_reason': 'string'},
 }
 """The fields of each message as the issue specifies them, in order, with rosidl's type names."""
 
@@ -53,7 +54,8 @@ def samples() -> list[Any]:
         PlantStatus(header=header, sim_time=3.25, step=3250, motor_voltage=11.5,
                     motor_current=-0.8, servo_saturated=True, fallen=True,
                     fall_reason='the hip touched the ground', hip_torque=0.4, q1_reference=1.9,
-                    late_commands=2, missing_commands=5, fault='no /hip_command'),
+                    late_commands=2, missing_commands=5, fault='no /hip_command',
+                    safe_state=True, safe_state_reason='command watchdog'),
     ]
 
 

@@ -1,4 +1,5 @@
-# The simulated plant's status after one step: time, actuator electrics and whether it fell.
+# The simulated plant's status after one step: time, actuator electrics, whether it fell, and the
+# real-time command counts and watchdog.
 
 std_msgs/Header header  # stamp: sim time
 float64 sim_time        # simulated time (s), the same instant as header.stamp
@@ -13,3 +14,6 @@ float64 q1_reference    # balanced q1 of the hip reference for the TRUE robot, e
 uint64 late_commands    # real-time mode: commands that arrived after their step was integrated
 uint64 missing_commands # real-time mode: steps integrated without their own command
 string fault            # why the plant stopped without the robot falling (a missing input), or ''
+bool safe_state         # real-time mode: the command watchdog has put the actuator in its safe state
+                        # (latched until the plant restarts): zero hip torque, or servo off (0 V)
+string safe_state_reason  # why (which command was the last fresh one, and when), or ''

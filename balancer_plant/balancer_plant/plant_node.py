@@ -3,7 +3,9 @@
 Lockstep (default): publishes /clock and /joint_states of step k, then integrates step k only when
 the /hip_command (and /joint_states/reference) answering step k has arrived; a bounded wait names
 the missing input. Real-time: steps on the wall clock with the latest command, counting late and
-missing ones. Starts stepping when its ``~/start`` service is called (std_srvs/Trigger).
+missing ones; a command watchdog (``command_watchdog`` s of sim time without a fresh command)
+puts the actuator in its safe state for good (zero hip torque; with the servo, servo off at 0 V).
+Starts stepping when its ``~/start`` service is called (std_srvs/Trigger).
 """
 
 from __future__ import annotations
@@ -38,6 +40,12 @@ from balancer_plant.node_support import (
 )
 from balancer_plant.param_tree import UNITS, flatten, rebuild
 from balancer_plant.plant_stage import DrivenPlant, PlantStage, TorqueSource
+from balancer_plant.watchdog import (
+    COMMAND_WATCHDOG,
+    MAX_WATCHDOG,
+    CommandWatchdog,
+    watchdog_steps,
+)
 
 JOINT_NAMES = ('foot', 'hip')
 """sensor_msgs/JointState names of q1 and q2 (as balancer_bringup_scripts.topics.JOINT_NAMES)."""
@@ -63,6 +71,10 @@ PARAMS: list[Param] = [
     Param('command_timeout', 5.0, 's', 'lockstep: wall-clock wait for a step\'s command before '
           'the plant reports the missing input and stops', minimum=0.0, exclusive_minimum=True,
           maximum=3600.0, read_only=False),
+    Param('command_watchdog', COMMAND_WATCHDOG, 's', 'real-time: sim time without a fresh '
+          '/hip_command after which the actuator goes to its safe state for good (zero hip '
+          'torque; with the servo, servo off at 0 V)', minimum=0.0, exclusive_minimum=True,
+          maximum=MAX_WATCHDOG, read_only=False),
     Param('marker_every', 20, '1', 'publish /robot_markers every this many steps', minimum=1,
           maximum=1_000_000, read_only=False),
     Param('initial.q1', _UPRIGHT_Q1, 'rad', 'initial passive-joint angle from the ground'),
@@ -111,6 +123,10 @@ class PlantNode(Node):
         self._hold = self.stage.plant.hold_command()
         self.ticker: Timer | None = None
         self.watchdog = self.create_timer(0.05, self._watch)
+        self.command_watchdog = CommandWatchdog()
+        """Real-time mode: trips after command_watchdog s without a fresh command (latched)."""
+        self._safe_reason = ''
+        self._resumed = False
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:
@@ -195,7 +211,26 @@ class PlantNode(Node):
         command = self.command
         if command is None or command.step != self.k:
             self.missing += 1
+        self._watch_commands(command)
         self._advance(command)
+
+    def _watch_commands(self, command: HipCommand | None) -> None:
+        """The real-time command watchdog: trip into the safe state once, say so once."""
+        watchdog = self.command_watchdog
+        if watchdog.tripped:
+            if command is not None and command.step > watchdog.newest and not self._resumed:
+                self._resumed = True
+                self.get_logger().warning(f'/hip_command for step {command.step} arrived at '
+                                          f'step {self.k}, after the watchdog tripped: ignored, '
+                                          f'the safe state is latched (restart the plant)')
+            return
+        seconds = float(self.table['command_watchdog'])
+        step = None if command is None else int(command.step)
+        if watchdog.observe(self.k, step, watchdog_steps(seconds, self.period)):
+            self.stage.switch_off()
+            safe = 'servo off, 0 V on the motor' if self.velocity_mode else 'zero hip torque'
+            self._safe_reason = f'{watchdog.reason(self.period, seconds)}: {safe}'
+            self.get_logger().error(self._safe_reason)
 
     def _advance(self, command: HipCommand | None) -> None:
         expected = HipCommand.MODE_VELOCITY if self.velocity_mode else HipCommand.MODE_TORQUE
@@ -222,7 +257,8 @@ class PlantNode(Node):
             servo_saturated=bool(values.get('saturated', False)), fallen=bool(fallen),
             fall_reason=fallen, hip_torque=float(values.get('hip_torque', 0.0)),
             q1_reference=self.q1_reference, late_commands=self.late,
-            missing_commands=self.missing, fault=fault)
+            missing_commands=self.missing, fault=fault, safe_state=self.stage.switched_off,
+            safe_state_reason=self._safe_reason)
         message.header.stamp = stamp(ns)
         return message
 
@@ -253,8 +289,10 @@ class PlantNode(Node):
     def destroy_node(self) -> None:
         """Log the real-time counts once more on the way out."""
         if not self.lockstep:
+            tripped = self.command_watchdog.tripped_at
+            safe = '' if tripped is None else f'; safe state since step {tripped}'
             self.get_logger().info(f'stopped at step {self.k}: late commands {self.late}, '
-                                   f'missing commands {self.missing}')
+                                   f'missing commands {self.missing}{safe}')
         super().destroy_node()
 
 
