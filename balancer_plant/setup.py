@@ -19,5 +19,6 @@ setup(
     python_requires='>=3.10',
     entry_points={'console_scripts': [
         'plant_node = balancer_plant.plant_node:main',
+        'link_node = balancer_plant.link_node:main',
     ]},
 )
