@@ -92,6 +92,9 @@ def test_round_trip_keeps_a_fall_and_every_metadata_field(tmp_path: Path) -> Non
         getattr(original, name)[:] = rng.normal(size=6)
     original.t[:] = np.arange(6) * 0.001
     original.saturated[:] = [0, 1, 1, 0, 0, 1]
+    original.late_commands[:] = [0, 0, 1, 1, 2, 2]  # counts, as the plant reports them
+    original.missing_commands[:] = [1, 2, 2, 3, 4, 4]
+    original.safe_state[:] = [0, 0, 0, 1, 1, 1]
     assert_same_trace(read_trace_bag(write_trace_bag(original, tmp_path / 'b')), original)
 
 

@@ -22,7 +22,8 @@ KEYS = ['settling_time_q2_s', 'settling_time_s', 'overshoot_q2_deg', 'wrong_way_
         'peak_torque_nm', 'steady_state_error_q1_deg', 'steady_state_error_q2_deg',
         'tracking_rms_q2_deg', 'tracking_max_q2_deg', 'fell',
         'steady_state_error_q1_measured_deg', 'steady_state_error_q2_measured_deg',
-        'peak_voltage_v', 'saturated_fraction', 'fall_time_s']
+        'peak_voltage_v', 'saturated_fraction', 'fall_time_s', 'late_commands',
+        'missing_commands', 'safe_state_time_s']
 
 
 def times(duration: float) -> FloatArray:
@@ -232,6 +233,20 @@ def test_as_dict_is_json_with_exactly_the_documented_keys() -> None:
     assert data['settling_time_s'] is None
     assert data['fell'] is False
     assert RunMetrics(**data) == metrics
+
+
+def test_command_counts_are_the_last_rows_and_the_safe_state_its_first_time() -> None:
+    t = times(1.0)
+    steps = np.arange(len(t), dtype=np.float64)
+    metrics = compute_metrics(make_trace(t, late_commands=np.minimum(steps, 7.0),
+                                         missing_commands=steps // 2,
+                                         safe_state=(t >= 0.25).astype(np.float64)))
+    assert metrics.late_commands == 7
+    assert metrics.missing_commands == (len(t) - 1) // 2
+    assert metrics.safe_state_time_s == pytest.approx(0.25)
+    quiet = compute_metrics(make_trace(t))
+    assert (quiet.late_commands, quiet.missing_commands, quiet.safe_state_time_s) == (0, 0, None)
+    assert 'missing commands' in format_table([('run', metrics)])
 
 
 def test_format_table_has_a_column_per_run_and_a_row_per_metric() -> None:

@@ -97,9 +97,12 @@ SCALAR_TOPICS: dict[str, tuple[tuple[str, str], ...]] = {
     CONTROLLER_STATE: (('torque', 'torque'), ('q2_target', 'q2_ref')),
     PLANT_STATUS: (('sim_time', 't'), ('motor_voltage', 'voltage'), ('motor_current', 'current'),
                    ('servo_saturated', 'saturated'), ('hip_torque', 'hip_torque'),
-                   ('q1_reference', 'q1_ref')),
+                   ('q1_reference', 'q1_ref'), ('late_commands', 'late_commands'),
+                   ('missing_commands', 'missing_commands'), ('safe_state', 'safe_state')),
 }
 """(message field, column) of the balancer_msgs topics a trace is rebuilt from."""
+NEWER_FIELDS = frozenset({'safe_state'})
+"""Fields that bags recorded before they existed lack: read as 0 there."""
 
 REQUIRED_TOPICS = (*JOINT_TOPICS, *SCALAR_TOPICS)
 """Topics :func:`read_trace_bag` needs; the rows are the /joint_states messages."""
@@ -176,7 +179,9 @@ def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, obj
             header=header, sim_time=t, step=k, motor_voltage=rows['voltage'][k],
             motor_current=rows['current'][k], servo_saturated=rows['saturated'][k] > 0.5,
             fallen=False, fall_reason='', hip_torque=rows['hip_torque'][k],
-            q1_reference=rows['q1_ref'][k], late_commands=0, missing_commands=0, fault='')
+            q1_reference=rows['q1_ref'][k], late_commands=int(rows['late_commands'][k]),
+            missing_commands=int(rows['missing_commands'][k]), fault='',
+            safe_state=rows['safe_state'][k] > 0.5, safe_state_reason='')
 
 
 def stamp_ns(t: float) -> int:
@@ -292,8 +297,10 @@ def read_trace_bag(folder: Path) -> Trace:
             if topic in JOINT_TOPICS:
                 samples[topic].add(stamp, joint_values(message, JOINT_TOPICS[topic], topic))
             else:
-                samples[topic].add(stamp, {column: float(getattr(message, name))
-                                           for name, column in SCALAR_TOPICS[topic]})
+                samples[topic].add(stamp, {
+                    column: float(getattr(message, name, 0.0) if name in NEWER_FIELDS
+                                  else getattr(message, name))
+                    for name, column in SCALAR_TOPICS[topic]})
             if topic == PLANT_STATUS and message.fallen and fall is None:
                 fall = (float(message.sim_time), str(message.fall_reason))
     meta = parse_run_info(info_text, str(folder)) if info_text is not None else {}

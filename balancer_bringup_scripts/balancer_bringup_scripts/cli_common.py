@@ -8,7 +8,10 @@ import sys
 import time
 from collections.abc import Callable
 
+from balancer_plant.checks import check_number
 from balancer_plant.errors import BalancerError
+from balancer_plant.link_faults import LinkParameters
+from balancer_plant.watchdog import MAX_WATCHDOG
 
 EXIT_BAD_INPUT = 2
 """Exit code for input the tool refused (with an ``error: ...`` line on stderr)."""
@@ -32,6 +35,41 @@ def run_handler(args: argparse.Namespace) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+
+
+def add_link_arguments(parser: argparse.ArgumentParser) -> None:
+    """--link-delay, --link-loss, --link-seed: faults between controller and plant (issue 6);
+    --watchdog: the plant's command watchdog."""
+    parser.add_argument('--link-delay', type=float, metavar='SECONDS',
+                        help='fixed delay of every command from the controller to the plant')
+    parser.add_argument('--link-loss', type=float, metavar='FRACTION',
+                        help='probability (0..1) that a command is lost, drawn per command')
+    parser.add_argument('--link-seed', type=int, metavar='N',
+                        help='seed of the loss draws (default 0): the same seed loses the '
+                             'same commands')
+    parser.add_argument('--watchdog', type=float, metavar='SECONDS',
+                        help='the plant\'s command watchdog: sim time without a fresh command '
+                             'before the actuator goes to its safe state (default 0.05 s plus '
+                             'the link delay; real time, or offline behind a faulty link)')
+
+
+def link_parameters(args: argparse.Namespace) -> LinkParameters | None:
+    """The link faults the options ask for; None when neither a delay nor a loss is given."""
+    if args.link_delay is None and args.link_loss is None:
+        if args.link_seed is not None:
+            raise BalancerError('--link-seed needs --link-loss (or --link-delay)')
+        return None
+    return LinkParameters(delay=0.0 if args.link_delay is None else args.link_delay,
+                          loss=0.0 if args.link_loss is None else args.link_loss,
+                          seed=0 if args.link_seed is None else args.link_seed)
+
+
+def watchdog(args: argparse.Namespace) -> float | None:
+    """--watchdog, checked: a positive number of seconds (at most an hour), or None."""
+    if args.watchdog is None:
+        return None
+    return check_number('--watchdog', args.watchdog, minimum=0.0, exclusive_minimum=True,
+                        maximum=MAX_WATCHDOG, unit='s')
 
 
 class Progress:

@@ -14,7 +14,13 @@ from dataclasses import replace
 from pathlib import Path
 
 from balancer_bringup_scripts.bag import write_trace_bag
-from balancer_bringup_scripts.cli_common import Progress, run_handler
+from balancer_bringup_scripts.cli_common import (
+    Progress,
+    add_link_arguments,
+    link_parameters,
+    run_handler,
+    watchdog,
+)
 from balancer_bringup_scripts.fast_sim import ENGINES
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
@@ -45,6 +51,8 @@ examples:
   balancer-sim compare straighten --controllers angular_momentum,angular_momentum_2012
   balancer-sim gains --q2d -90deg --pole 7
   balancer-sim run crouch --imperfect --bias-deg 1   # Fig. 12
+  balancer-sim run straighten --link-delay 0.02 --link-loss 0.3   # late and lost commands
+  balancer-sim run link_delay_sweep            # docs/failure.md: up to which delay it balances
 
 Angles on the command line are in rad, or in degrees with a 'deg' suffix (-90deg).
 The scenario file format is described in docs/scenarios.md.
@@ -116,12 +124,14 @@ def write_json(path: Path, metrics: list[tuple[str, RunMetrics]], labels: list[L
 
 
 def with_imperfections(scenario: Scenario, args: argparse.Namespace) -> Scenario:
-    """Apply --imperfect (all of Sect. 7.2) and --bias-deg (Sect. 7.3) to a scenario."""
+    """Apply --imperfect (all of Sect. 7.2), --bias-deg (Sect. 7.3), --link-* to a scenario."""
     bias = None
     if args.bias_deg is not None:
         bias = angle_value(f'{args.bias_deg} deg', '--bias-deg')
+    link = link_parameters(args)
     try:
-        return scenario.with_imperfections(imperfect=args.imperfect, passive_bias=bias)
+        return scenario.with_imperfections(imperfect=args.imperfect, passive_bias=bias,
+                                           link=link, watchdog=watchdog(args))
     except BalancerError as error:
         raise ScenarioError(f'--bias-deg: {error}') from None
 
@@ -257,6 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument('--bias-deg', type=float, metavar='B',
                        help='bias of B degrees on the passive-joint encoder (Sect. 7.3); '
                             'alone, everything else stays perfect (Fig. 14)')
+        add_link_arguments(p)
 
     run = sub.add_parser('run', help='run a scenario, print metrics, write the plot',
                          description='Run a shipped scenario (see `list`) or a scenario file. '

@@ -2,7 +2,8 @@
 
 Each entry is ``false`` (or absent: perfect), ``true`` (the paper's values) or a mapping that
 overrides some of the paper's values. Model error (7.2 ii) is not here: it is the scenario's
-``controller.model``. The format is documented in docs/imperfections.md.
+``controller.model``. Beyond the paper, ``link`` puts a faulty link (delay, loss) between the
+controller and the plant (docs/failure.md). The format is documented in docs/imperfections.md.
 """
 
 from __future__ import annotations
@@ -15,12 +16,14 @@ from balancer_bringup_scripts.fields import ScenarioError, Section
 from balancer_control.observer import PAPER_RHO, check_observer_gain
 from balancer_plant.encoders import HIP_MOTOR_ENCODER, PASSIVE_JOINT_ENCODER, Encoder
 from balancer_plant.errors import BalancerError
+from balancer_plant.link_faults import LinkParameters
 from balancer_plant.motor import (
     ActuatorParameters,
     GearboxParameters,
     MotorParameters,
     ServoParameters,
 )
+from balancer_plant.watchdog import MAX_WATCHDOG, link_watchdog
 
 T = TypeVar('T')
 
@@ -40,6 +43,10 @@ class Imperfections:
     """7.2 iv: rho of the Harnefors-Nee observers (1/s); None gives the true velocities."""
     actuator: ActuatorParameters | None = None
     """7.2 v: motor, gearbox and PI velocity servo; None is an ideal torque source."""
+    link: LinkParameters | None = None
+    """Beyond the paper: delay and loss between controller and plant; None is a perfect link."""
+    watchdog: float | None = None
+    """The plant's command watchdog (s of sim time); None: :meth:`command_watchdog`'s default."""
 
     @classmethod
     def sect_7_2(cls) -> Imperfections:
@@ -49,8 +56,15 @@ class Imperfections:
 
     @property
     def perfect(self) -> bool:
-        """True when nothing is switched on (Sect. 7.1)."""
-        return self == Imperfections()
+        """True when nothing is switched on (Sect. 7.1); a watchdog alone changes nothing."""
+        return replace(self, watchdog=None) == Imperfections()
+
+    @property
+    def command_watchdog(self) -> float:
+        """The plant's command watchdog bound (s): as set, else 50 ms plus any link delay."""
+        if self.watchdog is not None:
+            return self.watchdog
+        return link_watchdog(self.link.delay if self.link is not None else 0.0)
 
     def with_passive_bias(self, bias: float) -> Imperfections:
         """A bias (rad) on the q1 encoder (Sect. 7.3); adds exact encoders if there are none."""
@@ -78,6 +92,10 @@ class Imperfections:
             servo = self.actuator.servo
             parts.append(f'DC motor + {self.actuator.gearbox.ratio:g}:1 gearbox + PI servo '
                          f'(kp {servo.kp:g}, ki {servo.ki:g}, +-{servo.voltage_limit:g} V)')
+        if self.link is not None:
+            parts.append(f'link {self.link.describe()}')
+        if self.watchdog is not None:
+            parts.append(f'command watchdog {self.watchdog:g} s')
         return '; '.join(parts) or 'none'
 
 
@@ -88,9 +106,12 @@ def parse_imperfections(data: Any, control_period: float) -> Imperfections:
     encoders = _optional(top, 'encoders', _encoders)
     observer = _optional(top, 'observer', lambda s: _observer(s, control_period))
     actuator = _optional(top, 'actuator', _actuator)
+    link = _optional(top, 'link', _link)
+    watchdog = (top.number('watchdog', minimum=0.0, exclusive_minimum=True,
+                           maximum=MAX_WATCHDOG, unit='s') if top.has('watchdog') else None)
     top.finish()
     return Imperfections(delay=delay, encoders=encoders, observer_rho=observer,
-                         actuator=actuator)
+                         actuator=actuator, link=link, watchdog=watchdog)
 
 
 def _optional(top: Section, key: str, parse: Any) -> Any:
@@ -173,3 +194,13 @@ def _actuator(section: Section) -> ActuatorParameters:
     section.finish()
     return _built('', ActuatorParameters, motor=motor, gearbox=gearbox, servo=servo,
                   substeps=int(substeps))
+
+
+def _link(section: Section) -> LinkParameters:
+    delay = section.number('delay', 0.0, minimum=0.0, unit='s')
+    loss = section.number('loss', 0.0, minimum=0.0, maximum=1.0)
+    seed = section.number('seed', 0, minimum=0)
+    if seed != int(seed):
+        raise ScenarioError(f'{section.path("seed")}: must be a whole number, got {seed:g}')
+    section.finish()
+    return _built(section.where, LinkParameters, delay=delay, loss=loss, seed=int(seed))

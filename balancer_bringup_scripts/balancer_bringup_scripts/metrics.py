@@ -30,6 +30,11 @@ numbers on what Sect. 7.1 describes (about 1.2 s to straighten; first a move the
 * ``peak_torque_nm``: max |hip_torque|; ``peak_voltage_v``: max |voltage|; ``saturated_fraction``:
   mean of the saturated column (0..1); all over the whole trace, None if it is empty.
 * ``fell``: ``trace.fell``; ``fall_time_s``: ``trace.fall_time`` (None if it did not fall).
+* ``late_commands`` / ``missing_commands``: the plant's counts at the last row (real-time mode,
+  or offline behind a faulty link; 0 otherwise): commands that arrived after their step was
+  integrated, steps integrated without their own command. None if the trace is empty.
+* ``safe_state_time_s``: the first t at which the command watchdog had the actuator in its safe
+  state; None if it never tripped.
 """
 
 from __future__ import annotations
@@ -81,6 +86,9 @@ class RunMetrics:
     peak_voltage_v: float | None
     saturated_fraction: float | None
     fall_time_s: float | None
+    late_commands: int | None = None
+    missing_commands: int | None = None
+    safe_state_time_s: float | None = None
 
     def as_dict(self) -> dict[str, float | bool | None]:
         """The metrics as a JSON-ready mapping (None stays None)."""
@@ -103,6 +111,9 @@ ROWS: tuple[tuple[str, str, str, str], ...] = (
     ('saturated_fraction', 'time at voltage limit', 'fraction', '—'),
     ('fell', 'fell', '', '—'),
     ('fall_time_s', 'fall time', 's', '—'),
+    ('late_commands', 'late commands', '', '—'),
+    ('missing_commands', 'missing commands', '', '—'),
+    ('safe_state_time_s', 'safe state (watchdog) from', 's', '—'),
 )
 """Table rows: metric key, label, unit, and what to print for None."""
 
@@ -132,6 +143,9 @@ def compute_metrics(trace: Trace) -> RunMetrics:
         peak_voltage_v=_peak(trace.voltage),
         saturated_fraction=float(np.mean(trace.saturated)) if len(trace) else None,
         fall_time_s=trace.fall_time,
+        late_commands=int(trace.late_commands[-1]) if len(trace) else None,
+        missing_commands=int(trace.missing_commands[-1]) if len(trace) else None,
+        safe_state_time_s=_first_time(trace, trace.safe_state > 0.5),
     )
 
 
@@ -157,6 +171,8 @@ def _format_value(value: float | bool | None, none_text: str) -> str:
         return none_text
     if isinstance(value, bool):
         return 'yes' if value else 'no'
+    if isinstance(value, int):
+        return str(value)
     return f'{round(value, 3) + 0.0:.3f}'  # + 0.0: no '-0.000'
 
 
@@ -259,6 +275,12 @@ def _tracking_error(trace: Trace) -> FloatArray | None:
 
 def _mean_deg(error: FloatArray, mask: BoolArray | None) -> float | None:
     return None if mask is None else _deg(np.mean(error[mask]))
+
+
+def _first_time(trace: Trace, mask: BoolArray) -> float | None:
+    """The time of the first row where ``mask`` holds, or None."""
+    rows = np.flatnonzero(mask)
+    return float(trace.t[rows[0]]) if rows.size else None
 
 
 def _peak(column: FloatArray) -> float | None:

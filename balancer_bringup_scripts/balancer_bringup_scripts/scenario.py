@@ -8,6 +8,7 @@ metrics should look at. The paper's experiments ship as files in ``scenarios/``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -20,6 +21,7 @@ from balancer_bringup_scripts.imperfections import Imperfections, parse_imperfec
 from balancer_bringup_scripts.profile import KINDS, CommandProfile, Segment
 from balancer_control.registry import controller_class
 from balancer_plant.errors import BalancerError
+from balancer_plant.link_faults import MAX_DELAY, LinkParameters
 from balancer_plant.model import (
     PARAMETER_SETS,
     TABLE1_CONTROLLER,
@@ -89,6 +91,9 @@ class Scenario:
         for value in values:
             if parameter == SWEEP_BIAS:
                 variant = self.with_imperfections(passive_bias=math.radians(value))
+            elif parameter in SWEEP_LINK:
+                link = SWEEP_LINK[parameter](self.imperfections.link or LinkParameters(), value)
+                variant = self.with_imperfections(link=link)
             else:
                 variant = replace(self, controller_params=dict(self.controller_params,
                                                                **{parameter: value}))
@@ -96,11 +101,16 @@ class Scenario:
         return variants
 
     def with_imperfections(self, *, imperfect: bool = False,
-                           passive_bias: float | None = None) -> Scenario:
-        """A copy with --imperfect (all of Sect. 7.2) and/or --bias-deg (Sect. 7.3) applied.
+                           passive_bias: float | None = None,
+                           link: LinkParameters | None = None,
+                           watchdog: float | None = None) -> Scenario:
+        """A copy with --imperfect (all of Sect. 7.2), --bias-deg (Sect. 7.3), --link-*,
+        --watchdog applied.
 
         ``imperfect`` also gives the controller Table 1's estimated model unless the scenario
-        already gives it a model of its own; ``passive_bias`` (rad) biases the q1 encoder.
+        already gives it a model of its own; ``passive_bias`` (rad) biases the q1 encoder;
+        ``link`` replaces the link between controller and plant, ``watchdog`` (s) the plant's
+        command watchdog.
         """
         changed = self
         if imperfect:
@@ -111,6 +121,11 @@ class Scenario:
         if passive_bias is not None:
             changed = replace(changed, imperfections=changed.imperfections.with_passive_bias(
                 passive_bias))
+        if link is not None:
+            changed = replace(changed, imperfections=replace(changed.imperfections, link=link))
+        if watchdog is not None:
+            changed = replace(changed, imperfections=replace(changed.imperfections,
+                                                             watchdog=watchdog))
         return changed
 
 
@@ -298,14 +313,22 @@ def parse_scenario(data: Any, *, default_name: str = 'scenario', source: str = '
 
 
 SWEEP_BIAS = 'q1_bias_deg'
-"""The sweepable imperfection: the passive-encoder bias in degrees (Sect. 7.3)."""
+"""A sweepable imperfection: the passive-encoder bias in degrees (Sect. 7.3)."""
+SWEEP_LINK: dict[str, Callable[[LinkParameters, float], LinkParameters]] = {
+    'link_delay_ms': lambda link, value: replace(link, delay=value * 1e-3),
+    'link_loss': lambda link, value: replace(link, loss=value)}
+"""Sweepable link faults: sweep name -> the link with the swept value."""
+SWEEP_LIMITS = {SWEEP_BIAS: ('deg', -45.0, 45.0), 'link_delay_ms': ('ms', 0.0, 1e3 * MAX_DELAY),
+                'link_loss': ('', 0.0, 1.0)}
+"""Unit and range of each sweepable imperfection's values."""
 
 
 def parse_sweep(section: Section, controller: str, params: dict[str, float]
                 ) -> tuple[str, tuple[float, ...]]:
-    """The ``sweep`` field: a controller parameter (or q1_bias_deg) and a list of values."""
+    """The ``sweep`` field: a controller parameter (or q1_bias_deg, link_delay_ms, link_loss)
+    and a list of values."""
     cls = controller_class(controller)
-    names = (*(spec.name for spec in cls.parameters), SWEEP_BIAS)
+    names = (*(spec.name for spec in cls.parameters), *SWEEP_LIMITS)
     parameter = section.text('parameter', choices=names)
     raw = section.raw('values', required=True)
     if not isinstance(raw, list) or not raw:
@@ -314,9 +337,9 @@ def parse_sweep(section: Section, controller: str, params: dict[str, float]
     for i, value in enumerate(raw):
         where = f'{section.path("values")}[{i}]'
         try:
-            if parameter == SWEEP_BIAS:
-                values.append(number_value(value, where, unit='deg', minimum=-45.0,
-                                           maximum=45.0))
+            if parameter in SWEEP_LIMITS:
+                unit, low, high = SWEEP_LIMITS[parameter]
+                values.append(number_value(value, where, unit=unit, minimum=low, maximum=high))
                 continue
             cls.resolve_parameters(dict(params, **{parameter: value}))
         except BalancerError as error:

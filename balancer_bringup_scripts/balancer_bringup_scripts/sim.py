@@ -4,7 +4,8 @@ The loop is three stages, each a class a ROS node can own (plant / encoders+obse
 
 (a) :class:`~balancer_plant.plant_stage.PlantStage`: the true state; takes one command per period
     (a hip torque, or a hip velocity for the servo of Sect. 7.2 v), with the optional one-period
-    delay of Sect. 7.2 i.
+    delay of Sect. 7.2 i, and optionally behind a faulty link (delay, loss: the real-time plant
+    node's view of the relay node, :class:`~balancer_plant.link_faults.CommandLink`).
 (b) :class:`~balancer_control.sensor_stage.SensorStage`: true state -> encoder readings and the
     state estimate (Sects. 7.2 iii-iv, 7.3), or the true state when perfect.
 (c) :class:`~balancer_control.control_stage.ControlStage`: estimate -> control-law torque ->
@@ -44,6 +45,7 @@ from balancer_control.sensor_stage import SensorStage
 from balancer_plant.actuated_plant import ServoPlant
 from balancer_plant.errors import TargetError
 from balancer_plant.fall import fall_reason
+from balancer_plant.link_faults import CommandLink
 from balancer_plant.model import JointState, RobotModel
 from balancer_plant.plant_stage import DrivenPlant, PlantStage, TorqueSource
 
@@ -77,7 +79,11 @@ def build_stages(scenario: Scenario) -> tuple[PlantStage, SensorStage, ControlSt
                                  scenario.controller_params)
     controller.period = period
     path = ActuatorPath(controller_model, period) if imperfect.actuator is not None else None
-    return (PlantStage(plant, delay=imperfect.delay),
+    link = None
+    if imperfect.link is not None:
+        link = CommandLink(imperfect.link, period, plant.hold_command(),
+                           imperfect.command_watchdog)
+    return (PlantStage(plant, delay=imperfect.delay, link=link),
             SensorStage(imperfect.encoders, imperfect.observer_rho, period),
             ControlStage(controller, path))
 
@@ -101,7 +107,8 @@ class SimulationRun:
                         trace.q1_measured, trace.q2_measured, trace.q1_dot_estimated,
                         trace.q2_dot_estimated, trace.q2_ref, trace.q2_ref_dot, trace.q1_ref,
                         trace.torque, trace.hip_torque, trace.voltage, trace.current,
-                        trace.saturated)
+                        trace.saturated, trace.late_commands, trace.missing_commands,
+                        trace.safe_state)
         self.reference: Reference | None = None
         self.q1_ref = 0.0
         self.progress = progress
@@ -143,7 +150,8 @@ class SimulationRun:
             row = (t, *state, measured.q1_measured, measured.q2_measured, estimate.q1_dot,
                    estimate.q2_dot, sample.q2, sample.q2_dot, self.q1_ref, output.torque,
                    applied.hip_torque, applied.voltage, applied.current,
-                   float(applied.saturated))
+                   float(applied.saturated), plant.late_commands, plant.missing_commands,
+                   float(applied.safe_state))
             for column, value in zip(columns, row, strict=True):
                 column[k] = value
             if progress is not None and k % self.report_every == 0:
@@ -164,7 +172,8 @@ class SimulationRun:
         law = controller.compiled_law()
         source = self.plant.plant
         if (law is None or not isinstance(source, TorqueSource) or self.plant.delay
-                or self.control.actuator_path is not None or not self.sensors.perfect):
+                or self.plant.link is not None or self.control.actuator_path is not None
+                or not self.sensors.perfect):
             return self.python(start, stop)
         kernel = fast_sim.compiled_run_span()
         torque_plant, trace, robot = source.plant, self.trace, self.scenario.robot

@@ -33,6 +33,9 @@ SERIES: tuple[tuple[str, str, str], ...] = (
     ('voltage', 'V', 'motor voltage (zero without a motor model)'),
     ('current', 'A', 'motor current (zero without a motor model)'),
     ('saturated', '1', '1 where the servo voltage was at its limit'),
+    ('late_commands', '1', 'commands so far that reached the plant after their step (real time)'),
+    ('missing_commands', '1', 'steps so far integrated without their own command (real time)'),
+    ('safe_state', '1', '1 where the command watchdog had put the actuator in its safe state'),
 )
 """Name, unit and meaning of every column of a trace."""
 
@@ -68,6 +71,9 @@ class Trace:
     voltage: FloatArray
     current: FloatArray
     saturated: FloatArray
+    late_commands: FloatArray
+    missing_commands: FloatArray
+    safe_state: FloatArray
     scenario: str = ''
     controller: str = ''
     fall_time: float | None = None
