@@ -4,8 +4,9 @@ Starts the plant, sensor, controller and reference nodes (each its own process, 
 one with ``--single-process``), records every topic into a rosbag2 MCAP bag from the moment the
 graph is connected, starts the plant once the controller holds the whole reference, waits for
 the run to end (or Ctrl-C with ``--duration 0``), stops everything, and reports from the bag.
-Exit code 0, 1 if the robot fell, 2 on bad input, 3 if the graph failed (a node died, an input
-went missing).
+With ``--link-delay``/``--link-loss`` (real-time mode) a relay node between the controller and
+the plant delays and drops commands. Exit code 0, 1 if the robot fell, 2 on bad input, 3 if the
+graph failed (a node died, an input went missing, the plant's command watchdog tripped).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from rclpy.context import Context
@@ -33,10 +35,17 @@ from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from balancer_bringup_scripts.bag import read_trace_bag, run_info_json
-from balancer_bringup_scripts.cli_common import Progress
+from balancer_bringup_scripts.cli_common import (
+    Progress,
+    add_link_arguments,
+    link_parameters,
+    watchdog,
+)
+from balancer_bringup_scripts.cli_sim import write_json
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.graph_params import (
     CONTROLLER,
+    LINK,
     MODES,
     NODES,
     PLANT,
@@ -48,7 +57,7 @@ from balancer_bringup_scripts.graph_params import (
     params_yaml,
     read_params_yaml,
 )
-from balancer_bringup_scripts.metrics import compute_metrics, format_table
+from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
 from balancer_bringup_scripts.plots import plot_run
 from balancer_bringup_scripts.recorder import Recorder
 from balancer_bringup_scripts.reference_plan import profile_entries
@@ -66,14 +75,19 @@ from balancer_bringup_scripts.topics import (
 from balancer_bringup_scripts.trace import Trace
 from balancer_control.reference_schedule import Setpoint
 from balancer_plant.errors import BalancerError
+from balancer_plant.link_node import LINK_INPUT
 
 MODULES = {PLANT: 'balancer_plant.plant_node', SENSORS: 'balancer_control.sensor_node',
            CONTROLLER: 'balancer_control.controller_node',
-           REFERENCE: 'balancer_bringup_scripts.reference_node'}
+           REFERENCE: 'balancer_bringup_scripts.reference_node', LINK: 'balancer_plant.link_node'}
 """The module each node runs from (``python -m``), by node name."""
 STEP_TOPICS = (JOINT_STATES, JOINT_STATES_MEASURED, JOINT_STATES_ESTIMATED,
                JOINT_STATES_REFERENCE, CONTROLLER_STATE, HIP_COMMAND, PLANT_STATUS)
-"""One message per step on each: what the recorder must have before the bag is closed."""
+"""One message per step on each in lockstep: what the recorder must have before closing the bag."""
+PLANT_TOPICS = (JOINT_STATES, PLANT_STATUS)
+"""One message per step on each in real time too (the other nodes may skip or lose steps)."""
+LINK_REMAP = ['-r', f'{HIP_COMMAND}:={LINK_INPUT}']
+"""The controller's remapping when the link relay sits between it and the plant."""
 CONNECT_TIMEOUT = 60.0
 """Bound (s) on discovery, on the reference reaching the controller, and on draining the bag."""
 
@@ -89,6 +103,8 @@ class RunResult:
     bag: Path
     trace: Trace
     fault: str = ''
+    link: dict[str, int] | None = None
+    """The relay's counts (sent, dropped, delivered, pending) when a link was in the graph."""
 
 
 class Children:
@@ -99,11 +115,12 @@ class Children:
         self.env = env
         self.processes: dict[str, subprocess.Popen[bytes]] = {}
 
-    def start(self, names: Sequence[str]) -> None:
-        """One process per node."""
+    def start(self, names: Sequence[str], extra: dict[str, list[str]] | None = None) -> None:
+        """One process per node; ``extra`` ROS arguments (remappings) by node name."""
         for name in names:
             command = [sys.executable, '-m', MODULES[name], '--ros-args', '--params-file',
-                       str(self.params_file), '-r', f'__node:={name}']
+                       str(self.params_file), '-r', f'__node:={name}',
+                       *(extra or {}).get(name, [])]
             self.processes[name] = subprocess.Popen(command, env=self.env,
                                                     start_new_session=True)
 
@@ -148,8 +165,11 @@ class Graph:
         self.client_node = Node('bringup', context=self.context)
         # Clients are made before the executor spins: creating or destroying them from this
         # thread while the EventsExecutor spins in another deadlocks.
+        self.linked = LINK in params
+        services = [f'/{PLANT}/start', f'/{CONTROLLER}/reference_status']
+        services += [f'/{LINK}/status'] if self.linked else []
         self.clients = {service: self.client_node.create_client(Trigger, service)
-                        for service in (f'/{PLANT}/start', f'/{CONTROLLER}/reference_status')}
+                        for service in services}
         # One timer for every wait: timers made after the first spin never fire here.
         self._poll: Callable[[], None] | None = None
         self.client_node.create_timer(0.02, lambda: self._poll() if self._poll else None)
@@ -204,12 +224,17 @@ class Graph:
             from balancer_bringup_scripts.reference_node import ReferenceNode  # noqa: PLC0415
             from balancer_control.controller_node import ControllerNode  # noqa: PLC0415
             from balancer_control.sensor_node import SensorNode  # noqa: PLC0415
+            from balancer_plant.link_node import LinkNode  # noqa: PLC0415
             from balancer_plant.plant_node import PlantNode  # noqa: PLC0415
             args = ['--ros-args', '--params-file', str(self.params_file)]
-            for cls in (PlantNode, SensorNode, ControllerNode, ReferenceNode):
-                node = cls(context=self.context, cli_args=args)
+            classes: list[Any] = [PlantNode, SensorNode, ControllerNode, ReferenceNode]
+            for cls in classes + ([LinkNode] if self.linked else []):
+                remap = LINK_REMAP if self.linked and cls is ControllerNode else []
+                node = cls(context=self.context, cli_args=args + remap)
                 self.nodes.append(node)
                 self.executor.add_node(node)
+        elif self.linked:
+            self.children.start((*NODES, LINK), {CONTROLLER: LINK_REMAP})
         else:
             self.children.start(NODES)
 
@@ -235,6 +260,8 @@ class Graph:
         needed = {JOINT_STATES: 2, JOINT_STATES_ESTIMATED: 2, HIP_COMMAND: 2,
                   JOINT_STATES_REFERENCE: 2, JOINT_STATES_MEASURED: 1, CONTROLLER_STATE: 1,
                   PLANT_STATUS: 1}
+        if self.linked:
+            needed[LINK_INPUT] = 1
 
         def matched() -> bool:
             return all(node.count_subscribers(topic) >= count and node.count_publishers(topic)
@@ -292,15 +319,33 @@ class Graph:
         return outcome[0] if outcome else ''
 
     def drain(self) -> None:
-        """Wait until the recorder holds every step's message on every per-step topic."""
+        """Wait until the recorder holds every step's message on every per-step topic.
+
+        In real time only the plant's own topics: the other nodes may skip steps (late or lost
+        commands, a stalled controller), and that is what such a run is about.
+        """
         counts = self.recorder.counts
         status = self.recorder.last_status
         rows = 0 if status is None else int(status.step) + (0 if status.fallen else 1)
+        topics = STEP_TOPICS if self.params[PLANT]['mode'] == 'lockstep' else PLANT_TOPICS
 
         def complete() -> bool:
-            return all(counts[topic] >= rows for topic in STEP_TOPICS)
+            return all(counts[topic] >= rows for topic in topics)
         self.wait_for(complete, CONNECT_TIMEOUT, f'the recorder to receive all {rows} steps',
                       check_children=False)
+
+    def safe_state(self) -> str:
+        """The plant's report if its command watchdog tripped (it latches), else ''."""
+        status = self.recorder.last_status
+        return str(status.safe_state_reason) if status is not None and status.safe_state else ''
+
+    def link_counts(self) -> dict[str, int] | None:
+        """The link relay's counts (None without one), asked before the nodes are stopped."""
+        if not self.linked:
+            return None
+        answer = self.call(f'/{LINK}/status', CONNECT_TIMEOUT, interruptible=False)
+        counts: dict[str, int] = json.loads(answer.message)
+        return counts
 
     def close(self, run_info: str) -> Path:
         """Stop the nodes and the executor, close the bag, shut rclpy down."""
@@ -315,17 +360,27 @@ class Graph:
         return folder
 
 
-def describe(scenario: Scenario, recorder: Recorder, controller: str) -> str:
+def describe(scenario: Scenario, recorder: Recorder, controller: str,
+             link: dict[str, int] | None = None) -> str:
     """The /run_info JSON of the run, as bag.run_info_json writes it for offline traces."""
     fall = recorder.fall
+    counts = {} if link is None else {'link': link_summary(link)}
     trace = Trace.allocate(0, scenario=scenario.name, controller=controller,
                            step=step_window(scenario), tracking_window=scenario.tracking_window,
                            link_lengths=(scenario.robot.l1, scenario.robot.l2),
                            fall_time=None if fall is None else float(fall.sim_time),
                            fall_reason='' if fall is None else str(fall.fall_reason),
                            extra={'imperfections': scenario.imperfections.describe(),
-                                  'source': 'balancer-bringup'})
+                                  'source': 'balancer-bringup', **counts})
     return run_info_json(trace)
+
+
+def link_summary(counts: dict[str, int]) -> str:
+    """'2001 sent, 412 dropped (20.6 %), 1589 delivered, 0 pending': the relay's counts."""
+    sent = counts.get('sent', 0)
+    share = f' ({100.0 * counts.get("dropped", 0) / sent:.1f} %)' if sent else ''
+    return (f'{sent} sent, {counts.get("dropped", 0)} dropped{share}, '
+            f'{counts.get("delivered", 0)} delivered, {counts.get("pending", 0)} pending')
 
 
 def run_graph(scenario: Scenario, params: GraphParams, bag: Path, *, single_process: bool,
@@ -334,6 +389,7 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path, *, single_proc
     with tempfile.TemporaryDirectory(prefix='balancer-bringup-') as work:
         graph = Graph(scenario, params, bag, single_process=single_process, work=Path(work))
         fault = ''
+        link = None
         try:
             graph.start_nodes()
             graph.connect()
@@ -341,15 +397,18 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path, *, single_proc
             fault = graph.run(progress)
             if not fault:
                 graph.drain()
+            fault = fault or graph.safe_state()
+            link = graph.link_counts()
         except KeyboardInterrupt:
             fault = 'interrupted before the run started'
         except GraphError as error:
-            fault = str(error)
+            fault = fault or str(error)
         finally:
-            graph.close(describe(scenario, graph.recorder, str(params[CONTROLLER]['controller'])))
+            graph.close(describe(scenario, graph.recorder, str(params[CONTROLLER]['controller']),
+                                 link))
             signal.signal(signal.SIGINT, signal.default_int_handler)
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    return RunResult(bag, read_trace_bag(bag), fault)
+    return RunResult(bag, read_trace_bag(bag), fault, link)
 
 
 BRINGUP_EPILOG = """\
@@ -359,9 +418,11 @@ examples (run ROS processes through tools/loopback-run, which keeps DDS on loopb
   balancer-bringup straighten --single-process        # the same nodes in one process, faster
   balancer-bringup straighten --mode realtime         # on the wall clock at 1 kHz
   balancer-bringup straighten --duration 0            # until Ctrl-C; drive it with balancer-cmd
+  balancer-bringup straighten --single-process --link-delay 0.01 --link-loss 0.2   # real time
 
-Exit code 0, 1 if the robot fell, 2 on bad input, 3 if the graph failed (a node died or an input
-went missing). Topics, parameters and the protocol: docs/ros_graph.md.
+Exit code 0, 1 if the robot fell, 2 on bad input, 3 if the graph failed (a node died, an input
+went missing, the plant's command watchdog put the actuator in its safe state). Topics,
+parameters and the protocol: docs/ros_graph.md; failure behaviour: docs/failure.md.
 """
 
 
@@ -372,9 +433,10 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=BRINGUP_EPILOG)
     parser.add_argument('scenario', help='shipped scenario name or scenario file')
     parser.add_argument('--controller', help='registry name of the control law')
-    parser.add_argument('--mode', choices=MODES, default='lockstep',
+    parser.add_argument('--mode', choices=MODES,
                         help='lockstep (default): the plant steps when the command arrives, '
-                             'deterministic, equal to balancer-sim; realtime: on the wall clock')
+                             'deterministic, equal to balancer-sim; realtime: on the wall clock '
+                             '(the default with --link-delay or --link-loss)')
     parser.add_argument('--imperfect', action='store_true', help='all imperfections of Sect. 7.2')
     parser.add_argument('--bias-deg', type=float, help='q1 encoder bias (deg), Sect. 7.3')
     parser.add_argument('--bag', help='bag folder to record (default out/NAME/bag-TIME)')
@@ -382,7 +444,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--duration', type=float, help='simulated time (s); 0 runs until Ctrl-C')
     parser.add_argument('--single-process', action='store_true',
                         help='all nodes in this process, one EventsExecutor')
+    parser.add_argument('--json', metavar='FILE', help='also write the metrics as JSON')
     parser.add_argument('--quiet', action='store_true', help='no progress line')
+    add_link_arguments(parser)
     return parser
 
 
@@ -392,8 +456,10 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path]:
     scenario = load_scenario(args.scenario).with_overrides(
         controller=args.controller, duration=None if forever else args.duration)
     bias = None if args.bias_deg is None else angle_value(f'{args.bias_deg} deg', '--bias-deg')
-    scenario = scenario.with_imperfections(imperfect=args.imperfect, passive_bias=bias)
-    params = graph_params(scenario, mode=args.mode, run_forever=forever)
+    scenario = scenario.with_imperfections(imperfect=args.imperfect, passive_bias=bias,
+                                           link=link_parameters(args), watchdog=watchdog(args))
+    mode = args.mode or ('realtime' if scenario.imperfections.link is not None else 'lockstep')
+    params = graph_params(scenario, mode=mode, run_forever=forever)
     if args.params:
         path = Path(args.params)
         try:
@@ -419,32 +485,47 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'error: {error}', file=sys.stderr)
         return 2
     long_run = scenario.duration / scenario.control_period > 2000 and not args.quiet
-    label = f'{scenario.name} [{params[CONTROLLER]["controller"]}, {args.mode}]'
+    label = f'{scenario.name} [{params[CONTROLLER]["controller"]}, {params[PLANT]["mode"]}]'
     try:
         result = run_graph(scenario, params, bag, single_process=args.single_process,
                            progress=Progress(label) if long_run else None)
-        return report(result, scenario, str(params[CONTROLLER]['controller']))
+        return report(result, scenario, str(params[CONTROLLER]['controller']),
+                      Path(args.json) if args.json else None)
     except BalancerError as error:
         print(f'error: {error}', file=sys.stderr)
         return 3
 
 
-def report(result: RunResult, scenario: Scenario, controller: str) -> int:
-    """Metrics table and plot from the bag; the exit code."""
+def report(result: RunResult, scenario: Scenario, controller: str,
+           json_path: Path | None = None) -> int:
+    """Metrics table, command counts and plot from the bag (and JSON); the exit code."""
     trace = result.trace
     print(f'bag: {result.bag} ({len(trace)} steps)')
     if len(trace):
-        print(format_table([(controller, compute_metrics(trace))]))
+        metrics = compute_metrics(trace)
+        print(format_table([(controller, metrics)]))
+        print(command_summary(metrics, len(trace), result.link, scenario))
         png = plot_run(trace, result.bag.parent / f'{result.bag.name}.png',
                        title=f'{scenario.name}: {controller} (ROS graph)')
         print(f'plot: {png}')
+        if json_path is not None:
+            write_json(json_path, [(controller, metrics)], [{}])
+            print(f'metrics: {json_path}')
     if result.fault:
         print(f'error: {result.fault}', file=sys.stderr)
-        return 3
     if trace.fell:
         print(f'FELL at t = {trace.fall_time:.3f} s: {trace.fall_reason}', file=sys.stderr)
-        return 1
-    return 0
+    return 3 if result.fault else 1 if trace.fell else 0
+
+
+def command_summary(metrics: RunMetrics, steps: int, link: dict[str, int] | None,
+                    scenario: Scenario) -> str:
+    """The plant's late and missing counts, and with a link relay its own counts."""
+    text = (f'commands: {metrics.late_commands} late, {metrics.missing_commands} missing of '
+            f'{steps} steps (the plant\'s counts)')
+    if link is not None and scenario.imperfections.link is not None:
+        text += f'\nlink: {scenario.imperfections.link.describe()}: {link_summary(link)}'
+    return text
 
 
 if __name__ == '__main__':

@@ -2,7 +2,8 @@
 
 The nodes get their whole configuration from these parameters (robot, initial state, period,
 imperfections, controller and gains, command profile), so the graph runs the same loop as
-:func:`balancer_bringup_scripts.sim.simulate`. Pure: no rclpy.
+:func:`balancer_bringup_scripts.sim.simulate`. A scenario with link faults adds the relay node
+``link`` (real-time mode only). Pure: no rclpy.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ CONTROLLER = 'controller'
 REFERENCE = 'reference'
 NODES = (PLANT, SENSORS, CONTROLLER, REFERENCE)
 """Node names of the graph (also the keys of the params file)."""
+LINK = 'link'
+"""The relay node between controller and plant, in the graph only with link faults."""
 MODES = ('lockstep', 'realtime')
 COMMAND_TIMEOUT = 5.0
 """Default bound (s, wall clock) on the plant's wait for a step's command in lockstep."""
@@ -42,6 +45,10 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
     if mode not in MODES:
         raise ScenarioError(f'--mode: {mode!r} is not one of {", ".join(MODES)}')
     imperfect = scenario.imperfections
+    if imperfect.link is not None and mode != 'realtime':
+        raise ScenarioError('link faults (--link-delay, --link-loss) need --mode realtime: in '
+                            'lockstep the plant waits for every command, so one lost command '
+                            'stops the run')
     period = float(scenario.control_period)
     actuator = imperfect.actuator
     plant: dict[str, Any] = {
@@ -49,6 +56,7 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
         'duration': 0.0 if run_forever else float(scenario.duration),
         'substeps': int(scenario.substeps), 'delay': bool(imperfect.delay),
         'command_timeout': float(command_timeout),
+        'command_watchdog': float(imperfect.command_watchdog),
         **floats(flatten(scenario.robot, 'robot')),
         **floats(dict(zip(('initial.q1', 'initial.q2', 'initial.q1_dot', 'initial.q2_dot'),
                           scenario.initial_state, strict=True))),
@@ -71,7 +79,12 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
     reference = {'initial': float(scenario.command.initial),
                  'segments': segments_json(scenario.command),
                  'sine_spacing': float(sine_spacing)}
-    return {PLANT: plant, SENSORS: sensors, CONTROLLER: controller, REFERENCE: reference}
+    params = {PLANT: plant, SENSORS: sensors, CONTROLLER: controller, REFERENCE: reference}
+    if imperfect.link is not None:
+        link = imperfect.link
+        params[LINK] = {'delay': float(link.delay), 'loss': float(link.loss),
+                        'seed': int(link.seed)}
+    return params
 
 
 def floats(values: dict[str, Any]) -> dict[str, Any]:
@@ -137,9 +150,9 @@ def read_params_yaml(text: str, where: str) -> GraphParams:
     out: GraphParams = {}
     for node, body in data.items():
         node_name = str(node).strip('/')
-        if node_name not in NODES:
+        if node_name not in (*NODES, LINK):
             raise ScenarioError(f'{where}: unknown node {node!r}; the graph has '
-                                f'{", ".join(NODES)}')
+                                f'{", ".join((*NODES, LINK))}')
         if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
             raise ScenarioError(f'{where}: {node}: expected a ros__parameters mapping')
         out[node_name] = flat_keys(body['ros__parameters'], '')
