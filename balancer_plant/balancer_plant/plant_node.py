@@ -107,7 +107,10 @@ class PlantNode(Node):
         self.command: HipCommand | None = None
         self.reference_ns = -1
         self.q2_reference = math.nan
-        self.q1_reference = math.nan
+        self.q1_reference = self._initial_q1_reference(float(p['initial.q2']))
+        """Real time can integrate the first steps before the first reference arrives: until
+        then the plant reports the balanced q1 of its initial hip angle (the scenario's
+        reference before its first command), not NaN, which no metric could measure."""
         self.late = self.missing = 0
         self._applied = 0.0
         """Hip torque applied over the last step (N m): the effort of /joint_states."""
@@ -127,6 +130,13 @@ class PlantNode(Node):
         """Real-time mode: trips after command_watchdog s without a fresh command (latched)."""
         self._safe_reason = ''
         self._resumed = False
+
+    def _initial_q1_reference(self, q2: float) -> float:
+        """The true robot's balanced q1 at the initial hip angle (NaN if it has none)."""
+        try:
+            return self.model.balanced_q1(q2)
+        except TargetError:
+            return math.nan
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:
