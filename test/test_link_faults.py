@@ -83,7 +83,7 @@ def through(link: CommandLink, commands: list[float]) -> list[float]:
     return [link.transfer(value) for value in commands]
 
 
-@pytest.mark.parametrize(('delay_ms', 'shift'), [(0.0, 0), (0.4, 0), (1.0, 1), (2.5, 2), (3.0, 3)])
+@pytest.mark.parametrize(('delay_ms', 'shift'), [(0.0, 0), (0.4, 1), (1.0, 1), (2.5, 3), (3.0, 3)])
 def test_a_delay_shifts_the_commands_by_whole_periods_and_every_shifted_one_counts(
         delay_ms: float, shift: int) -> None:
     link = CommandLink(LinkParameters(delay=delay_ms * 1e-3), 0.001, hold=-9.0, watchdog=1.0)

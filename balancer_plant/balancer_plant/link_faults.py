@@ -1,10 +1,10 @@
 """Faults of the controller -> plant link: a fixed delay and a seeded Bernoulli loss (issue 6).
 
-One model for both worlds. On the ROS graph the relay node (:mod:`balancer_plant.link_node`)
-passes every /hip_command through a :class:`LinkFaults` on the wall clock; the offline simulator
-passes every period's command through the same class on the sim clock (:class:`CommandLink`),
-with the rule of the real-time plant node for which command a step gets, the plant node's late
-and missing counts and its command watchdog. Pure Python, no rclpy.
+One model for both worlds, both on the sim clock. On the ROS graph the relay node
+(:mod:`balancer_plant.link_node`) passes every /hip_command through a :class:`LinkFaults`, sent at
+its stamp (the sample instant it answers) and released by the plant's /clock; the offline
+simulator passes every period's command through the same class (:class:`CommandLink`), with the
+real-time plant node's late and missing counts and its command watchdog. Pure Python, no rclpy.
 """
 
 from __future__ import annotations
@@ -50,8 +50,8 @@ class LinkParameters:
 class LinkFaults(Generic[T]):
     """A one-way link: each message is lost (seeded Bernoulli) or delivered ``delay`` later.
 
-    Times are integer nanoseconds on whatever clock the caller uses (wall or sim). A fixed delay
-    keeps the order, so delivery is first in, first out. One random draw per message whatever
+    Times are integer nanoseconds on the caller's clock. A fixed delay keeps the order, so
+    delivery is first in, first out. One random draw per message whatever
     the loss: with one seed, the messages lost at a loss p are among those lost at any larger p.
     """
 
@@ -99,14 +99,14 @@ class LinkFaults(Generic[T]):
 class CommandLink:
     """Offline: what the real-time plant node gets through the link, period by period.
 
-    The command u_k computed from the sample at t_k is sent at t_k. The real-time plant publishes
-    the state at t_k one period before it integrates step k, and integrates step k with the
-    newest command that has arrived by then; so here step k gets the newest command delivered
-    before t_k + Ts, and a delay d shifts the commands by floor(d / Ts) periods. As in the plant
-    node, a step integrated without its own command is *missing* (the last command is held;
-    before any, the hold command), a command delivered after its step was integrated is *late*,
-    and the command watchdog puts the actuator in its safe state after ``watchdog`` s (sim
-    time) without a fresh command.
+    The command u_k computed from the sample at t_k is sent at t_k and, if not lost, arrives at
+    t_k + d; step j is integrated with the newest command that has arrived by t_j, so a delay d
+    shifts the commands by ceil(d / Ts) periods (the relay node releases a command when the
+    plant's /clock reaches its stamp plus d, just before the plant integrates that step). As in
+    the plant node, a step integrated without its own command is *missing* (the last command is
+    held; before any, the hold command), a command that arrives after its step was integrated
+    is *late*, and the command watchdog puts the actuator in its safe state after ``watchdog`` s
+    (sim time) without a fresh command.
     """
 
     def __init__(self, parameters: LinkParameters, period: float, hold: float,
@@ -126,7 +126,7 @@ class CommandLink:
         """Send this period's command; the command the plant integrates this period with."""
         k = self.k
         self.faults.send(k * self.period_ns, (k, command))
-        for step, value in self.faults.deliver((k + 1) * self.period_ns - 1):
+        for step, value in self.faults.deliver(k * self.period_ns):
             if step < k:
                 self.late += 1
             self.held_step, self.held = step, value

@@ -4,22 +4,27 @@ Subscribes to /link/hip_command (the controller's /hip_command, remapped) and pu
 through on /hip_command. ``balancer-bringup --link-delay/--link-loss`` starts it in real-time
 mode to show how the loop degrades (docs/failure.md); ``ros2 run balancer_plant link_node`` with
 ``-r /hip_command:=/link/hip_command`` on the controller does the same by hand. The faults are
-a :class:`~balancer_plant.link_faults.LinkFaults` on the wall clock (the offline simulator runs
-the same class on the sim clock); ``~/status`` (std_srvs/Trigger) answers its counts as JSON.
+a :class:`~balancer_plant.link_faults.LinkFaults`, as offline. Its clock is the plant's /clock
+(sim time): a command is sent at its stamp (the sample instant it answers) and released once
+/clock reaches the stamp plus the delay, so the delay is the same number of plant periods
+however far the plant lags behind the wall clock on a loaded machine (a wall-clock delay
+shrank there to about half as many periods). ``~/status`` (std_srvs/Trigger) answers the counts
+as JSON, with the publishers matched to its input and the subscriptions matched to its output
+(the bringup starts the plant once both are there).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import time
 
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from balancer_msgs.msg import HipCommand
 from balancer_plant.link_faults import MAX_DELAY, LinkFaults, LinkParameters
-from balancer_plant.node_support import STREAM_QOS, Param, ParameterTable, run_node
+from balancer_plant.node_support import STREAM_QOS, Param, ParameterTable, run_node, stamp_to_ns
 
 LINK_INPUT = '/link/hip_command'
 """Where the relay listens: the controller's /hip_command remapped here."""
@@ -31,14 +36,11 @@ PARAMS = [
           minimum=0.0, maximum=1.0),
     Param('seed', 0, '1', 'seed of the loss draws (the same seed loses the same commands)',
           minimum=0, maximum=2**31 - 1),
-    Param('release_period', 0.0005, 's', 'how often delayed commands are checked for release: '
-          'the most a command is held beyond its delay', minimum=0.0, exclusive_minimum=True,
-          maximum=0.1),
 ]
 
 
 class LinkNode(Node):
-    """Relays /link/hip_command to /hip_command through a LinkFaults (wall clock)."""
+    """Relays /link/hip_command to /hip_command through a LinkFaults on the plant's /clock."""
 
     def __init__(self, name: str = 'link', **kwargs: object) -> None:
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
@@ -46,26 +48,33 @@ class LinkNode(Node):
         p = self.table
         self.faults: LinkFaults[HipCommand] = LinkFaults(LinkParameters(
             delay=float(p['delay']), loss=float(p['loss']), seed=int(p['seed'])))
+        self.now = 0
+        """The plant's latest /clock (ns of sim time)."""
         self.command_pub = self.create_publisher(HipCommand, '/hip_command', STREAM_QOS)
-        self.create_subscription(HipCommand, LINK_INPUT, self._on_command, STREAM_QOS)
+        self.input = self.create_subscription(HipCommand, LINK_INPUT, self._on_command,
+                                              STREAM_QOS)
+        self.create_subscription(Clock, '/clock', self._on_clock, STREAM_QOS)
         self.create_service(Trigger, '~/status', self._on_status)
-        if self.faults.delay_ns:
-            self.create_timer(float(p['release_period']), self._release)
 
     def _on_command(self, message: HipCommand) -> None:
-        now = time.monotonic_ns()
-        self.faults.send(now, message)
-        self._release(now)
+        self.faults.send(stamp_to_ns(message.header.stamp), message)
+        self._release()
 
-    def _release(self, now: int | None = None) -> None:
-        """Publish every command whose delay is over."""
-        for message in self.faults.deliver(time.monotonic_ns() if now is None else now):
+    def _on_clock(self, message: Clock) -> None:
+        self.now = max(self.now, stamp_to_ns(message.clock))
+        self._release()
+
+    def _release(self) -> None:
+        """Publish every command whose delay is over by the plant's clock."""
+        for message in self.faults.deliver(self.now):
             self.command_pub.publish(message)
 
     def _on_status(self, _request: Trigger.Request, response: Trigger.Response
                    ) -> Trigger.Response:
         response.success = True
-        response.message = json.dumps(self.faults.counts())
+        response.message = json.dumps({
+            **self.faults.counts(), 'inputs': self.input.get_publisher_count(),
+            'outputs': self.command_pub.get_subscription_count()})
         return response
 
     def destroy_node(self) -> None:
