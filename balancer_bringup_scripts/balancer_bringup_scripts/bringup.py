@@ -271,12 +271,20 @@ class Graph:
                                   float(self.params[REFERENCE]['sine_spacing']))
         setpoints = sum(isinstance(e, Setpoint) for e in entries)
         expected = {'setpoints': setpoints, 'trajectories': len(entries) - setpoints}
+        self.poll_status(f'/{CONTROLLER}/reference_status', expected,
+                         f'the controller to hold the reference ({expected})')
+        if self.linked:  # the graph's counts can run ahead of the relay's own endpoint matches
+            self.poll_status(f'/{LINK}/status', {'inputs': 1, 'outputs': 2},
+                             'the link relay to match the controller and the plant')
 
-        client = self.clients[f'/{CONTROLLER}/reference_status']
-        self.wait_for(client.service_is_ready, CONNECT_TIMEOUT, 'the controller\'s service')
+    def poll_status(self, service: str, expected: dict[str, int], what: str) -> None:
+        """Ask a Trigger service whose answer is JSON until each ``expected`` key is at least
+        its value."""
+        client = self.clients[service]
+        self.wait_for(client.service_is_ready, CONNECT_TIMEOUT, f'service {service}')
         pending: list[Future] = []
 
-        def has_reference() -> bool:  # polled from a timer: it must not block
+        def answered() -> bool:  # polled from a timer: it must not block
             if not pending:
                 pending.append(client.call_async(Trigger.Request()))
                 return False
@@ -284,8 +292,7 @@ class Graph:
                 return False
             status = json.loads(pending.pop().result().message)
             return all(status[key] >= value for key, value in expected.items())
-        self.wait_for(has_reference, CONNECT_TIMEOUT, f'the controller to hold the reference '
-                      f'({expected})')
+        self.wait_for(answered, CONNECT_TIMEOUT, what)
 
     def start(self) -> None:
         """Tell the plant to start stepping."""
