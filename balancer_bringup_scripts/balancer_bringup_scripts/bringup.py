@@ -90,6 +90,8 @@ LINK_REMAP = ['-r', f'{HIP_COMMAND}:={LINK_INPUT}']
 """The controller's remapping when the link relay sits between it and the plant."""
 CONNECT_TIMEOUT = 60.0
 """Bound (s) on discovery, on the reference reaching the controller, and on draining the bag."""
+ANSWER_TIMEOUT = 2.0
+"""How long (s) a status request may go unanswered before it is asked again."""
 
 
 class GraphError(BalancerError):
@@ -279,18 +281,25 @@ class Graph:
 
     def poll_status(self, service: str, expected: dict[str, int], what: str) -> None:
         """Ask a Trigger service whose answer is JSON until each ``expected`` key is at least
-        its value."""
+        its value.
+
+        A request unanswered after :data:`ANSWER_TIMEOUT` is given up and asked again: a server
+        that answers before its reply reaches a matched reader loses the answer ("failed to send
+        response (timeout)"), and a single request would then wait out the whole bound.
+        """
         client = self.clients[service]
         self.wait_for(client.service_is_ready, CONNECT_TIMEOUT, f'service {service}')
-        pending: list[Future] = []
+        pending: list[tuple[Future, float]] = []
 
         def answered() -> bool:  # polled from a timer: it must not block
+            if pending and not pending[0][0].done():
+                if time.monotonic() - pending[0][1] < ANSWER_TIMEOUT:
+                    return False
+                client.remove_pending_request(pending.pop()[0])
             if not pending:
-                pending.append(client.call_async(Trigger.Request()))
+                pending.append((client.call_async(Trigger.Request()), time.monotonic()))
                 return False
-            if not pending[0].done():
-                return False
-            status = json.loads(pending.pop().result().message)
+            status = json.loads(pending.pop()[0].result().message)
             return all(status[key] >= value for key, value in expected.items())
         self.wait_for(answered, CONNECT_TIMEOUT, what)
 
