@@ -36,6 +36,7 @@ FIELDS: dict[type[Any], dict[str, str]] = {
         'motor_current': 'double', 'servo_saturated': 'boolean', 'fallen': 'boolean',
         'fall_reason': 'string', 'hip_torque': 'double', 'q1_reference': 'double',
         'late_commands': 'uint64', 'missing_commands': 'uint64', 'fault': 'string',
+        'safe_state': 'boolean', 'safe_state_reason': 'string',
         'command_latency': 'double'},
 }
 """The fields of each message as the issue specifies them, in order, with rosidl's type names."""
@@ -55,6 +56,7 @@ def samples() -> list[Any]:
                     motor_current=-0.8, servo_saturated=True, fallen=True,
                     fall_reason='the hip touched the ground', hip_torque=0.4, q1_reference=1.9,
                     late_commands=2, missing_commands=5, fault='no /hip_command',
+                    safe_state=True, safe_state_reason='command watchdog',
                     command_latency=0.00042),
     ]
 

@@ -3,7 +3,9 @@
 Lockstep (default): publishes /clock and /joint_states of step k, then integrates step k only when
 the /hip_command (and /joint_states/reference) answering step k has arrived; a bounded wait names
 the missing input. Real-time: steps on the wall clock with the latest command, counting late and
-missing ones. Starts stepping when its ``~/start`` service is called (std_srvs/Trigger).
+missing ones; a command watchdog (``command_watchdog`` s of sim time without a fresh command)
+puts the actuator in its safe state for good (zero hip torque; with the servo, servo off at 0 V).
+Starts stepping when its ``~/start`` service is called (std_srvs/Trigger).
 """
 
 from __future__ import annotations
@@ -38,6 +40,12 @@ from balancer_plant.node_support import (
 )
 from balancer_plant.param_tree import UNITS, flatten, rebuild
 from balancer_plant.plant_stage import DrivenPlant, PeriodRecord, PlantStage, TorqueSource
+from balancer_plant.watchdog import (
+    COMMAND_WATCHDOG,
+    MAX_WATCHDOG,
+    CommandWatchdog,
+    watchdog_steps,
+)
 
 JOINT_NAMES = ('foot', 'hip')
 """sensor_msgs/JointState names of q1 and q2 (as balancer_bringup_scripts.topics.JOINT_NAMES)."""
@@ -68,6 +76,10 @@ PARAMS: list[Param] = [
     Param('clock_every', 10, '1', 'publish /clock every this many steps (100 Hz at 1 kHz: '
           'for sim-time tools; the lockstep handshake uses the stamps, not /clock)', minimum=1,
           maximum=1_000_000, read_only=False),
+    Param('command_watchdog', COMMAND_WATCHDOG, 's', 'real-time: sim time without a fresh '
+          '/hip_command after which the actuator goes to its safe state for good (zero hip '
+          'torque; with the servo, servo off at 0 V)', minimum=0.0, exclusive_minimum=True,
+          maximum=MAX_WATCHDOG, read_only=False),
     Param('marker_every', 20, '1', 'publish /robot_markers every this many steps', minimum=1,
           maximum=1_000_000, read_only=False),
     Param('initial.q1', _UPRIGHT_Q1, 'rad', 'initial passive-joint angle from the ground'),
@@ -100,7 +112,10 @@ class PlantNode(Node):
         self.command: HipCommand | None = None
         self.reference_ns = -1
         self.q2_reference = math.nan
-        self.q1_reference = math.nan
+        self.q1_reference = self._initial_q1_reference(float(p['initial.q2']))
+        """Real time can integrate the first steps before the first reference arrives: until
+        then the plant reports the balanced q1 of its initial hip angle (the scenario's
+        reference before its first command), not NaN, which no metric could measure."""
         self.late = self.missing = 0
         self._applied = 0.0
         """Hip torque applied over the last step (N m): the effort of /joint_states."""
@@ -117,6 +132,17 @@ class PlantNode(Node):
         self._hold = self.stage.plant.hold_command()
         self.ticker: Timer | None = None
         self.watchdog = self.create_timer(0.05, self._watch)
+        self.command_watchdog = CommandWatchdog()
+        """Real-time mode: trips after command_watchdog s without a fresh command (latched)."""
+        self._safe_reason = ''
+        self._resumed = False
+
+    def _initial_q1_reference(self, q2: float) -> float:
+        """The true robot's balanced q1 at the initial hip angle (NaN if it has none)."""
+        try:
+            return self.model.balanced_q1(q2)
+        except TargetError:
+            return math.nan
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:
@@ -204,7 +230,26 @@ class PlantNode(Node):
         command = self.command
         if command is None or command.step != self.k:
             self.missing += 1
+        self._watch_commands(command)
         self._advance(command)
+
+    def _watch_commands(self, command: HipCommand | None) -> None:
+        """The real-time command watchdog: trip into the safe state once, say so once."""
+        watchdog = self.command_watchdog
+        if watchdog.tripped:
+            if command is not None and command.step > watchdog.newest and not self._resumed:
+                self._resumed = True
+                self.get_logger().warning(f'/hip_command for step {command.step} arrived at '
+                                          f'step {self.k}, after the watchdog tripped: ignored, '
+                                          f'the safe state is latched (restart the plant)')
+            return
+        seconds = float(self.table['command_watchdog'])
+        step = None if command is None else int(command.step)
+        if watchdog.observe(self.k, step, watchdog_steps(seconds, self.period)):
+            self.stage.switch_off()
+            safe = 'servo off, 0 V on the motor' if self.velocity_mode else 'zero hip torque'
+            self._safe_reason = f'{watchdog.reason(self.period, seconds)}: {safe}'
+            self.get_logger().error(self._safe_reason)
 
     def _advance(self, command: HipCommand | None) -> None:
         expected = HipCommand.MODE_VELOCITY if self.velocity_mode else HipCommand.MODE_TORQUE
@@ -228,7 +273,8 @@ class PlantNode(Node):
             motor_current=float(record.current), servo_saturated=bool(record.saturated),
             fallen=bool(fallen), fall_reason=fallen, hip_torque=float(record.hip_torque),
             q1_reference=self.q1_reference, late_commands=self.late,
-            missing_commands=self.missing, fault=fault, command_latency=self.latency.of(self.k))
+            missing_commands=self.missing, fault=fault, safe_state=self.stage.switched_off,
+            safe_state_reason=self._safe_reason, command_latency=self.latency.of(self.k))
         message.header.stamp = stamp(ns)
         return message
 
@@ -259,8 +305,10 @@ class PlantNode(Node):
     def destroy_node(self) -> None:
         """Log the real-time counts once more on the way out."""
         if not self.lockstep:
+            tripped = self.command_watchdog.tripped_at
+            safe = '' if tripped is None else f'; safe state since step {tripped}'
             self.get_logger().info(f'stopped at step {self.k}: late commands {self.late}, '
-                                   f'missing commands {self.missing}')
+                                   f'missing commands {self.missing}{safe}')
         super().destroy_node()
 
 
