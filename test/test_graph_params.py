@@ -13,6 +13,7 @@ import yaml
 from balancer_bringup_scripts.fields import ScenarioError
 from balancer_bringup_scripts.graph_params import (
     CONTROLLER,
+    LINK,
     NODES,
     PLANT,
     REFERENCE,
@@ -24,6 +25,7 @@ from balancer_bringup_scripts.graph_params import (
 )
 from balancer_bringup_scripts.scenario import load_scenario, parse_command
 from balancer_control.registry import CONTROLLERS
+from balancer_plant.link_faults import LinkParameters
 from balancer_plant.model import RobotParameters
 from balancer_plant.motor import ActuatorParameters
 from balancer_plant.param_tree import flatten, rebuild
@@ -122,3 +124,14 @@ def test_one_console_script_per_registered_controller() -> None:
     names = re.search(r'CONTROLLER_NAMES = \(([^)]*)\)', setup)
     assert names is not None
     assert set(re.findall(r"'(\w+)'", names.group(1))) == set(CONTROLLERS)
+
+
+def test_a_link_relay_gets_the_plants_clock_every_step() -> None:
+    """The relay releases delayed commands on /clock: at the default 100 Hz a 2 ms delay would
+    round to 10 ms, so a scenario with a link has the plant publish /clock every step."""
+    scenario = load_scenario('straighten')
+    assert 'clock_every' not in graph_params(scenario)[PLANT]  # the node's default (10)
+    linked = scenario.with_imperfections(link=LinkParameters(delay=0.002))
+    params = graph_params(linked, mode='realtime')
+    assert params[PLANT]['clock_every'] == 1
+    assert params[LINK]['delay'] == pytest.approx(0.002)

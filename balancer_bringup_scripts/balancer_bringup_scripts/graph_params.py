@@ -84,6 +84,7 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
         link = imperfect.link
         params[LINK] = {'delay': float(link.delay), 'loss': float(link.loss),
                         'seed': int(link.seed)}
+        plant['clock_every'] = 1  # the relay releases commands on the plant's /clock
     return params
 
 
