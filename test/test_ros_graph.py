@@ -39,7 +39,8 @@ TOLERANCE = 1e-9
 
 
 def shm_files() -> set[str]:
-    """Fast DDS shared-memory files now present."""
+    """Fast DDS shared-memory files now present (tools/loopback-run gives the run a /dev/shm of
+    its own, so no other DDS job's files are counted)."""
     return {p.name for p in Path('/dev/shm').glob('fastrtps_*')}
 
 
@@ -225,7 +226,9 @@ def test_cli_refuses_bad_trajectory_files(tmp_path: Path, body: str, message: st
 @pytest.mark.parametrize('stop', [signal.SIGTERM, signal.SIGINT])
 def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
                                                                  stop: signal.Signals) -> None:
-    """SIGTERM or Ctrl-C during an open-ended run: clean exit, no child left, a readable bag."""
+    """SIGTERM or Ctrl-C during an open-ended run: clean exit, no child left, no shared-memory
+    file left, a readable bag."""
+    before = shm_files()
     bag = tmp_path / 'bag'
     bringup = subprocess.Popen(
         [sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup', 'straighten',
@@ -240,6 +243,8 @@ def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
         children = subprocess.run(['pgrep', '-P', str(bringup.pid)], capture_output=True,
                                   text=True, check=False).stdout.split()
         assert len(children) == 4  # plant, sensors, controller, reference
+        while recorded_bytes(bag) < 2**20 and time.monotonic() < deadline:
+            time.sleep(0.05)  # until the recorder has flushed its first 1 MiB chunk of steps
         bringup.send_signal(stop)
         output, _ = bringup.communicate(timeout=60)
     finally:
@@ -248,9 +253,15 @@ def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
     assert bringup.returncode == 0, output
     for pid in children:
         assert not Path(f'/proc/{pid}').exists(), f'child {pid} outlived the bringup'
+    assert shm_files() <= before  # every process removed its Fast DDS files
     trace = read_trace_bag(bag)
     assert len(trace) > 0
     assert not trace.fell
+
+
+def recorded_bytes(bag: Path) -> int:
+    """Bytes in the bag's MCAP file(s) so far (the writer flushes a chunk per MiB)."""
+    return sum(f.stat().st_size for f in bag.glob('*.mcap')) if bag.exists() else 0
 
 
 FALLING = ('duration: 3\ninitial_state: {q1: 60 deg, q2: 0}\ncontroller: {params: {pole: 2}}\n'
