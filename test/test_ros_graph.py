@@ -69,9 +69,8 @@ def test_separate_processes_lockstep_equals_offline_and_leaves_nothing(tmp_path:
         steps = [m.step for _, c, _, m in reader.iter_decoded_messages(topics=['/hip_command'])]
     assert steps == list(range(len(result.trace)))
     timing = read_command_timing(tmp_path / 'bag')  # lockstep: every step answered, once
-    assert timing.steps == len(result.trace)
+    assert timing.steps == len(timing.latency) == len(result.trace)
     assert timing.missing == timing.late == 0
-    assert np.all(np.isfinite(timing.latency))
     assert np.all(timing.latency > 0)
     assert shm_files() <= before  # every node removed its shared-memory files
     children = subprocess.run(['pgrep', '-P', str(os.getpid())], capture_output=True,
@@ -302,9 +301,9 @@ def test_realtime_mode_runs_on_the_wall_clock_and_counts_late_commands(tmp_path:
     assert trace.t[-1] == pytest.approx(2.0)
     timing = read_command_timing(bag)
     assert timing.steps == len(trace)
-    arrived = timing.latency[np.isfinite(timing.latency)]
-    assert len(arrived) == timing.steps - timing.missing  # NaN exactly where none came in time
-    assert np.all(arrived > 0)
+    # every on-time command and every late one was timed (a lost one cannot be: none here)
+    assert len(timing.latency) >= timing.steps - timing.missing
+    assert np.all(timing.latency > 0)
 
 
 def test_no_bag_runs_the_graph_and_records_nothing(tmp_path: Path) -> None:

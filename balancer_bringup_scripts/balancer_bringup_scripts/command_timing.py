@@ -1,9 +1,9 @@
-"""How timely the commands of a recorded run were: latencies and late/missing counts per step.
+"""How timely the commands of a recorded run were: latencies and late/missing counts.
 
-Read from a bag's /plant_status (``command_latency``, ``late_commands``, ``missing_commands``):
-the latency is the plant's wall time from publishing a step's /joint_states to receiving the
-/hip_command answering it (NaN for a step that ran without its own command), so the figures
-describe the graph as the plant saw it, in lockstep and in real-time mode alike.
+Read from a bag's /plant_status (``command_latencies``, ``late_commands``, ``missing_commands``):
+a latency is the plant's wall time from publishing a step's /joint_states to receiving the
+/hip_command that answers it, for every command that arrived (late ones included), so the
+figures describe the graph as the plant saw it, in lockstep and in real-time mode alike.
 """
 
 from __future__ import annotations
@@ -22,19 +22,16 @@ from balancer_bringup_scripts.topics import PLANT_STATUS
 
 @dataclass(frozen=True)
 class CommandTiming:
-    """Per-step command latencies (s) and the plant's final late/missing counts."""
+    """Command latencies (s), the integrated steps, and the plant's final late/missing counts."""
 
     latency: npt.NDArray[np.float64]
-    """One entry per integrated step; NaN where the step ran without its own command."""
+    """One entry per command received, in the order they arrived."""
+    steps: int
+    """Integrated steps (statuses other than the final fall or fault report)."""
     late: int
     """Commands that arrived after their step was integrated (real-time mode)."""
     missing: int
     """Steps integrated without their own command (real-time mode)."""
-
-    @property
-    def steps(self) -> int:
-        """Integrated steps."""
-        return len(self.latency)
 
     @property
     def late_or_missing_fraction(self) -> float:
@@ -42,28 +39,22 @@ class CommandTiming:
         return self.missing / self.steps if self.steps else math.nan
 
     def percentile_ms(self, q: float) -> float:
-        """The q-th percentile (0-100) of the on-time latencies (ms); NaN if none."""
-        arrived = self.latency[np.isfinite(self.latency)]
-        return float(np.percentile(arrived, q) * 1e3) if len(arrived) else math.nan
+        """The q-th percentile (0-100) of the latencies (ms); NaN if no command arrived."""
+        return float(np.percentile(self.latency, q) * 1e3) if len(self.latency) else math.nan
 
     def summary(self) -> dict[str, Any]:
         """The figures as a JSON-ready mapping."""
-        return {'steps': self.steps, 'late': self.late, 'missing': self.missing,
+        return {'steps': self.steps, 'commands': len(self.latency), 'late': self.late,
+                'missing': self.missing,
                 'late_or_missing_fraction': self.late_or_missing_fraction,
                 'latency_p50_ms': self.percentile_ms(50), 'latency_p99_ms': self.percentile_ms(99),
                 'latency_max_ms': self.percentile_ms(100)}
 
-    def describe(self) -> str:
-        """One line for a person."""
-        return (f'command latency p50 {self.percentile_ms(50):.3f} ms, p99 '
-                f'{self.percentile_ms(99):.3f} ms, max {self.percentile_ms(100):.3f} ms; '
-                f'{self.missing} of {self.steps} steps without their own command '
-                f'({100 * self.late_or_missing_fraction:.2f} %), {self.late} late')
-
 
 def read_command_timing(folder: Path) -> CommandTiming:
-    """The command timing of a recorded run (bags written offline have NaN latencies)."""
+    """The command timing of a recorded run (bags written offline have no latencies)."""
     latency: list[float] = []
+    steps = 0
     last: Any = None
     with open_bag(folder) as reader:
         wanted = [c for c in reader.connections if c.topic == PLANT_STATUS]
@@ -72,8 +63,8 @@ def read_command_timing(folder: Path) -> CommandTiming:
         for connection, _, raw in reader.messages(connections=wanted):
             status: Any = reader.deserialize(raw, connection.msgtype)
             last = status
-            if not (status.fallen or status.fault):
-                latency.append(float(getattr(status, 'command_latency', math.nan)))
-    return CommandTiming(np.asarray(latency, dtype=np.float64),
+            latency.extend(float(v) for v in getattr(status, 'command_latencies', ()))
+            steps += not (status.fallen or status.fault)
+    return CommandTiming(np.asarray(latency, dtype=np.float64), steps,
                          0 if last is None else int(last.late_commands),
                          0 if last is None else int(last.missing_commands))

@@ -17,5 +17,6 @@ string fault            # why the plant stopped without the robot falling (a mis
 bool safe_state         # real-time mode: the command watchdog has put the actuator in its safe state
                         # (latched until the plant restarts): zero hip torque, or servo off (0 V)
 string safe_state_reason  # why (which command was the last fresh one, and when), or ''
-float64 command_latency # wall time (s) from publishing this step's /joint_states to receiving the
-                        # /hip_command that answers it; NaN if the step ran without it (real-time)
+float64[] command_latencies  # for every /hip_command received since the previous status: the
+                             # wall time (s) from publishing the /joint_states it answers to its
+                             # arrival (lockstep: one, this step's; real time: 0, 1 or more)

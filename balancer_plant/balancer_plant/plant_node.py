@@ -274,7 +274,7 @@ class PlantNode(Node):
             fallen=bool(fallen), fall_reason=fallen, hip_torque=float(record.hip_torque),
             q1_reference=self.q1_reference, late_commands=self.late,
             missing_commands=self.missing, fault=fault, safe_state=self.stage.switched_off,
-            safe_state_reason=self._safe_reason, command_latency=self.latency.of(self.k))
+            safe_state_reason=self._safe_reason, command_latencies=self.latency.take())
         message.header.stamp = stamp(ns)
         return message
 
