@@ -20,14 +20,13 @@ from dataclasses import dataclass
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor  # type: ignore[attr-defined]
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from balancer_plant.node_support import STREAM_QOS, joint_state, spin
+from balancer_plant.node_support import STREAM_QOS, joint_state, run_node
 
 MEMBERS = 3
 """Hops per lap: plant -> sensor -> controller -> plant."""
@@ -40,7 +39,7 @@ def _topic(index: int, members: int) -> str:
 class Member(Node):
     """Forwards every message from /ring/hop_i to /ring/hop_i+1 (member 0 counts laps instead)."""
 
-    def __init__(self, index: int, members: int, context: Context) -> None:
+    def __init__(self, index: int, members: int, context: Context | None = None) -> None:
         super().__init__(f'ring_{index}', context=context)
         self.publisher = self.create_publisher(JointState, _topic(index + 1, members), STREAM_QOS)
         self.create_subscription(JointState, _topic(index, members), self.forward, STREAM_QOS)
@@ -134,37 +133,24 @@ def ring_capacity(laps: int, *, separate_processes: bool, members: int = MEMBERS
         context.try_shutdown()
 
 
-def member_main(index: int, members: int) -> None:
-    """One forwarding member, spinning until SIGTERM."""
-    rclpy.init()
-    node = Member(index, members, rclpy.get_default_context())
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        spin(executor, node.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()  # type: ignore[attr-defined]
-
-
-def main() -> None:
-    """A member process (--member I), or time both rings and print laps per second."""
+def main() -> int:
+    """A member process (--member I, as ring_capacity starts it), or time both rings."""
+    def add_arguments(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument('--member', type=int, help='run member I of the ring (a child)')
+        parser.add_argument('--members', type=int, default=MEMBERS)
+        parser.add_argument('--laps', type=int, default=5000)
+    if '--member' in sys.argv:  # a child: the project's node main (spin until SIGTERM)
+        return run_node(lambda args: Member(args.member, args.members), 'A ring member.',
+                        add_arguments=add_arguments)
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--member', type=int, help='run member I of the ring (a child)')
-    parser.add_argument('--members', type=int, default=MEMBERS)
-    parser.add_argument('--laps', type=int, default=5000)
+    add_arguments(parser)
     args = parser.parse_args()
-    if args.member is not None:
-        member_main(args.member, args.members)
-        return
     for separate in (False, True):
         result = ring_capacity(args.laps, separate_processes=separate, members=args.members)
         print(f'ring of {result.members}, {"separate processes" if separate else "one process"}'
               f': {result.laps_per_s:8.0f} laps/s ({result.wall_s:.2f} s for {result.laps})')
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())
