@@ -11,6 +11,7 @@ Pure Python, no rclpy: the controller node and the tests call it alike.
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,6 +27,8 @@ MAX_VELOCITY = 50.0
 """Largest |q2d'| accepted (rad/s), given or implied by two points; beyond it is a typo."""
 MAX_ACCELERATION = 1.0e4
 """Largest |q2d''| accepted (rad/s^2)."""
+SWEEP_SAMPLES = 8
+"""Samples inside each Hermite segment when finding the range a trajectory sweeps."""
 
 
 class ScheduleError(BalancerError):
@@ -79,6 +82,17 @@ class Trajectory:
             return Reference(points[-1].position)
         index = max(bisect.bisect_right([p.time for p in points], tau) - 1, 0)
         return _interpolate(points[index], points[index + 1], tau)
+
+    def swept_range(self) -> tuple[float, float]:
+        """The lowest and highest q2d (rad) the trajectory passes through: its points and, where
+        a Hermite segment may overshoot them, SWEEP_SAMPLES samples inside that segment."""
+        values = [point.position for point in self.points]
+        for a, b in itertools.pairwise(self.points):
+            if a.velocity is not None and b.velocity is not None:
+                step = (b.time - a.time) / (SWEEP_SAMPLES + 1)
+                values.extend(_interpolate(a, b, a.time + i * step).q2
+                              for i in range(1, SWEEP_SAMPLES + 1))
+        return min(values), max(values)
 
 
 Entry = Setpoint | Trajectory
@@ -216,14 +230,19 @@ class ReferenceSchedule:
         setpoints = sum(isinstance(entry, Setpoint) for entry in self._entries)
         return setpoints, len(self._entries) - setpoints
 
-    def add(self, entry: Entry) -> Entry:
-        """Insert an entry (one with the same start replaces it); return what was stored.
+    def prepare(self, entry: Entry) -> Entry:
+        """The entry as :meth:`add` stores it (to check before adding it).
 
         A trajectory whose first point is after its start begins from the reference the
         schedule gives at its start (as a ROS trajectory controller starts from where it is).
         """
         if isinstance(entry, Trajectory) and entry.points[0].time > 0.0:
-            entry = self._anchored(entry)
+            return self._anchored(entry)
+        return entry
+
+    def add(self, entry: Entry) -> Entry:
+        """Insert an entry (one with the same start replaces it); return what was stored."""
+        entry = self.prepare(entry)
         index = bisect.bisect_left(self._starts, entry.start)
         if index < len(self._starts) and self._starts[index] == entry.start:
             self._entries[index] = entry
@@ -243,6 +262,11 @@ class ReferenceSchedule:
                                  None if first.velocity is None else now.q2_dot,
                                  None if first.acceleration is None else now.q2_ddot)
         return Trajectory(trajectory.start, (anchor, *trajectory.points))
+
+    def entry_at(self, t: float) -> Entry | None:
+        """The entry in effect at time t (s), or None before the first."""
+        index = bisect.bisect_right(self._starts, t) - 1
+        return self._entries[index] if index >= 0 else None
 
     def sample(self, t: float) -> Reference | None:
         """The reference at time t (s), or None before the first entry."""

@@ -11,6 +11,11 @@ controller's own model, and differ in the term that pulls the hip to its target:
 
 Trajectory following (Sect. 6, the 2015 controller): L is replaced by L - L_d, L_d from eq (24),
 and the gains are scheduled on q2d(t) (recomputed whenever q2d changes).
+
+Balance range (:mod:`balancer_control.balance_range`): eq (12) balances at every q2d where eq (14)
+is neither neutral (gamma2 = 0) nor uncontrollable (K = 0), since eqs (21)-(23) then put all four
+poles at -pole: for Table 1 that is all of |q2d| <= pi. Eq (11) also needs both links pointing
+upward (Sect. 3.1): for Table 1, |q2d| < 1.95 rad.
 """
 
 from __future__ import annotations
@@ -68,6 +73,9 @@ class AngularMomentumController(Controller):
     name = 'angular_momentum'
     summary = 'Azad & Featherstone 2015, eq (12): angular momentum + virtual spring, poles at -pole'
     parameters: ClassVar[tuple[ParameterSpec, ...]] = (POLE,)
+    stable_by_design = True
+    """Eqs (21)-(23) place the four poles at -pole wherever eq (14) allows a target; eq (11)'s
+    design puts three at -pole and the fourth at -p0^4/pole^3 < 0 (gains_2012)."""
 
     def __init__(self, model: RobotModel, params: Mapping[str, Any] | None = None) -> None:
         super().__init__(model, params)

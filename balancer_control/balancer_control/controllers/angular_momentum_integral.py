@@ -24,6 +24,8 @@ Gains: eq (12)'s, by eqs (21)-(23), all four poles at -pole. With an exact model
 error obeys e' = -ko e whatever the state, so the closed loop is block-triangular and its six
 poles are the four of eq (13) and two at -ko; ko = observer_ratio * pole (default 1: all six at
 -pole). Derivation and limits: docs/integral_action.md.
+
+Balance range: eq (12)'s (every target eq (14) allows; all of |q2d| <= pi for Table 1).
 """
 
 from __future__ import annotations

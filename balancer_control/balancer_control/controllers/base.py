@@ -111,6 +111,11 @@ class Controller(ABC):
     """The tunables this controller accepts."""
     period: float = 0.001
     """Control period Ts (s) for controllers with internal state; whoever runs it may set it."""
+    stable_by_design: ClassVar[bool] = False
+    """True when a successful :meth:`set_reference` guarantees that the closed loop linearised at
+    the target is stable (the gain design places its poles), so the arrival check of
+    :mod:`balancer_control.balance_range` need not differentiate it; False (the default, for a
+    new controller) has that check compute the closed-loop eigenvalues instead."""
 
     def __init__(self, model: RobotModel, params: Mapping[str, Any] | None = None) -> None:
         self.model = model

@@ -4,6 +4,11 @@ The output y = (L - L_d) + K (gamma0 - gamma0_d) combines the conjugate momentum
 partially integrated momentum gamma0 = q1 + Gamma(q2), gamma0' = L / H11. It has relative degree
 three, y''' = A3 + b tau, and the law tau = (v - A3 + r''') / b imposes (s + pole)^3 on y; the
 zero dynamics are gamma0~' = -(K / H11) gamma0~. Derivation and choices: docs/comparison.md.
+
+Balance range (:mod:`balancer_control.balance_range`): where eq (14) allows the target (b* =
+-g K / det H is then non-zero), the closed loop linearised there is (s + pole)^3 (s + K/H11),
+stable: for Table 1 all of |q2d| <= pi. The singularity of b away from the target is a property
+of the motion, refused while running (ControllerSingularityError), not of the target.
 """
 
 from __future__ import annotations
@@ -58,6 +63,8 @@ class GrizzleController(Controller):
     name = 'grizzle'
     summary = ("Grizzle et al. (Sect. 8), reconstructed: output L + K (gamma0 - gamma0_d) of "
                'relative degree three, error-equation eigenvalues at -pole')
+    stable_by_design = True
+    """Linearised at the target the closed loop is (s + pole)^3 (s + K / H11(q2d))."""
     parameters = (
         pole_spec('the error equation of y has a triple eigenvalue at -pole; paper: 7 (Sect. 8)'),
         ParameterSpec(name='k_gain', default=0.8, unit='N m s/rad', minimum=0.0, maximum=100.0,

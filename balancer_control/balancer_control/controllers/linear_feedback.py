@@ -4,6 +4,11 @@ tau = tau_eq - K x~, x~ = (q1 - q1d, q2 - q2d, q1', q2'), with K designed on the
 :mod:`balancer_control.linearisation` about the target. Both linear comparison controllers (Spong's
 LQR, Berkemeier & Fearing) are this law with different designs of K. They regulate to setpoints: a
 trajectory sample is treated as the setpoint q2d(t), its derivatives ignored (docs/comparison.md).
+
+Balance range (:mod:`balancer_control.balance_range`): the targets whose linearisation is
+controllable and where the designed K makes A - B K stable, both checked when retargeting; for
+Table 1 that is all of |q2d| <= pi (the crouched target is in range, yet a step there from
+upright leaves the region of attraction).
 """
 
 from __future__ import annotations
@@ -34,6 +39,9 @@ def linear_feedback_torque(tau_eq: float, k1: float, k2: float, k3: float, k4: f
 
 class LinearFeedbackController(Controller):
     """tau = tau_eq - K x~ about the balanced configuration of q2d; subclasses design K."""
+
+    stable_by_design = True
+    """Retargeting refuses a gain that does not make A - B K stable."""
 
     def __init__(self, model: RobotModel, params: Mapping[str, Any] | None = None) -> None:
         super().__init__(model, params)
