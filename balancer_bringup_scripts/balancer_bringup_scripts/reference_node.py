@@ -18,7 +18,14 @@ from balancer_bringup_scripts.scenario import parse_command
 from balancer_control.reference_messages import entry_message
 from balancer_msgs.msg import BalanceSetpoint
 from balancer_plant.errors import BalancerError
-from balancer_plant.node_support import SCHEDULE_QOS, Param, ParameterTable, Value, run_node
+from balancer_plant.node_support import (
+    SCHEDULE_QOS,
+    Param,
+    ParameterTable,
+    Rejections,
+    Value,
+    run_node,
+)
 
 PARAMS = [
     Param('initial', 0.0, 'rad', 'q2d before the first segment (the initial hip angle)',
@@ -46,7 +53,7 @@ class ReferenceNode(Node):
 
     def __init__(self, name: str = 'reference', **kwargs: object) -> None:
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
-        self.table = ParameterTable(self, PARAMS, check=self._check)
+        self.table = ParameterTable(self, PARAMS, rejections=Rejections(self), check=self._check)
         messages = plan(self.table.values)
         setpoints = self.create_publisher(BalanceSetpoint, '/balance_setpoint', SCHEDULE_QOS)
         trajectories = self.create_publisher(JointTrajectory, '/hip_trajectory', SCHEDULE_QOS)

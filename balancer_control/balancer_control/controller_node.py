@@ -3,6 +3,13 @@
 One node class hosts the whole controller registry: the parameter ``controller`` picks the law
 (swappable while running) and every registered law's gains are parameters ``<name>.<gain>``.
 ``presets.<name>`` are the console scripts (``lqr_controller``, ...) that preset ``controller``.
+
+Bad input is refused, logged and published on /diagnostics (``node_support.Rejections``) while
+the node keeps its previous valid state: a setpoint or trajectory that is malformed or has a
+target outside the active law's balance range (:mod:`balancer_control.balance_range`) on
+arrival, leaving the schedule as it was; a scheduled reference the law cannot take when it
+becomes due (the law or its gains changed since it arrived), keeping the previous target; a
+parameter set, keeping the old values; a malformed estimate, answered with no command.
 """
 
 from __future__ import annotations
@@ -19,10 +26,11 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from balancer_control.actuator_path import ActuatorPath
+from balancer_control.balance_range import check_entry
 from balancer_control.control_stage import ControlStage
 from balancer_control.controllers.base import Controller, ParameterSpec, Reference
 from balancer_control.reference_messages import setpoint_entry, trajectory_entry
-from balancer_control.reference_schedule import ReferenceSchedule
+from balancer_control.reference_schedule import Entry, ReferenceSchedule
 from balancer_control.registry import CONTROLLERS, make_controller
 from balancer_msgs.msg import BalanceSetpoint, ControllerState, HipCommand
 from balancer_plant.errors import BalancerError, TargetError
@@ -32,8 +40,10 @@ from balancer_plant.node_support import (
     STREAM_QOS,
     Param,
     ParameterTable,
+    Rejections,
     Value,
     joint_state,
+    read_joint_state,
     run_node,
     stamp_to_ns,
 )
@@ -75,7 +85,11 @@ class ControllerNode(Node):
         self.schedule = ReferenceSchedule()
         self.reference: Reference | None = None
         self.now = 0.0
-        self.table = ParameterTable(self, node_params(default_controller), check=self._check,
+        self.rejected = 0
+        """Setpoints and trajectories refused on arrival (reported by ~/reference_status)."""
+        self.rejections = Rejections(self)
+        self.table = ParameterTable(self, node_params(default_controller),
+                                    rejections=self.rejections, check=self._check,
                                     on_change=self._changed)
         p = self.table
         self.model = RobotModel(rebuild(RobotParameters, p.values, 'model'))
@@ -130,23 +144,52 @@ class ControllerNode(Node):
 
     # --- the reference --------------------------------------------------------------------
     def _on_setpoint(self, message: BalanceSetpoint) -> None:
-        self._add(lambda: setpoint_entry(message, self.now), 'setpoint')
+        self._add(lambda: setpoint_entry(message, self.now), 'balance_setpoint',
+                  f'q2 = {message.q2!r} rad from {stamp_to_ns(message.header.stamp)} ns')
 
     def _on_trajectory(self, message: JointTrajectory) -> None:
-        self._add(lambda: trajectory_entry(message, self.now), 'trajectory')
+        self._add(lambda: trajectory_entry(message, self.now), 'hip_trajectory',
+                  f'{len(message.points)} point(s) of joint(s) {list(message.joint_names)}')
 
-    def _add(self, make: Callable[[], object], kind: str) -> None:
+    def _add(self, make: Callable[[], Entry], input_name: str, value: str) -> None:
+        """Check an arriving entry (fields, then the active law's balance range) and schedule it;
+        refuse it with the reason and leave the schedule as it was."""
         try:
-            entry = make()
-            self.schedule.add(entry)  # type: ignore[arg-type]
+            entry = self.schedule.prepare(make())
+            check_entry(self._build(self.table.values), entry)
         except BalancerError as error:
-            self.get_logger().error(f'refused {kind}: {error} (keeping the previous reference)')
+            self.rejected += 1
+            self.rejections.reject(input_name, str(error), value=value, kept=self._kept())
+            return
+        self.schedule.add(entry)
+
+    def _kept(self) -> str:
+        """What the controller keeps following, for a refusal's report."""
+        setpoints, trajectories = self.schedule.counts()
+        target = ('no reference yet' if self.reference is None
+                  else f'target q2d = {self.reference.q2:.6g} rad')
+        return (f'{self.table["controller"]}, {target}, schedule of {setpoints} setpoint(s) '
+                f'and {trajectories} trajectory(ies)')
+
+    def _refuse_due(self, t: float, error: TargetError) -> None:
+        """A scheduled reference the law cannot take now that it is due (the law or its gains
+        changed since it arrived, or a trajectory sample between its points): the previous
+        target is kept. One report per schedule entry, however many steps it is refused."""
+        self.rejections.reject('reference', f't = {t:.3f} s: {error}',
+                               repeat_key=self.schedule.entry_at(t), kept=self._kept())
+
+    def _read_estimate(self, message: JointStateMsg) -> JointState | None:
+        """The estimate of a /joint_states/estimated message, or None once it is refused."""
+        return self.rejections.admit('joint_states/estimated',
+                                     lambda: read_joint_state(message, JOINT_NAMES),
+                                     kept='no command for this estimate')
 
     def _on_status(self, _request: Trigger.Request, response: Trigger.Response
                    ) -> Trigger.Response:
         setpoints, trajectories = self.schedule.counts()
         response.success = len(self.schedule) > 0
         response.message = json.dumps({'setpoints': setpoints, 'trajectories': trajectories,
+                                       'rejected': self.rejected,
                                        'controller': self.table['controller']})
         return response
 
@@ -165,13 +208,12 @@ class ControllerNode(Node):
                 self.reference = sample
                 self.q1_target = self.model.balanced_q1(sample.q2)
             except TargetError as error:
-                self._warn_once(f't = {t:.3f} s: refused reference: {error}')
+                self._refuse_due(t, error)
             if self.reference is None:
                 return
-        names = list(message.name)
-        i, j = names.index(JOINT_NAMES[0]), names.index(JOINT_NAMES[1])
-        pos, vel = message.position, message.velocity
-        estimate = JointState(pos[i], pos[j], vel[i], vel[j])
+        estimate = self._read_estimate(message)
+        if estimate is None:
+            return
         output = self.stage.step(estimate)
         reference = self.reference
         self.reference_pub.publish(joint_state(ns, JOINT_NAMES[1:], (reference.q2,),

@@ -1,6 +1,9 @@
 """The sensor node: /joint_states (true) -> encoders and observers -> measured and estimated states.
 
 Owns a SensorStage (Sects. 7.2 iii-iv, 7.3); both outputs carry the stamp of the true state.
+A /joint_states without the two joints, with too few values or a non-finite one is refused
+(logged, on /diagnostics): nothing is published for it and the encoders and observers keep the
+state of the last valid sample.
 """
 
 from __future__ import annotations
@@ -14,13 +17,14 @@ from balancer_control.observer import PAPER_RHO, check_observer_gain
 from balancer_control.sensor_stage import SensorStage
 from balancer_plant.encoders import HIP_MOTOR_ENCODER, PASSIVE_JOINT_ENCODER, Encoder
 from balancer_plant.errors import BalancerError
-from balancer_plant.model import JointState
 from balancer_plant.node_support import (
     STREAM_QOS,
     Param,
     ParameterTable,
+    Rejections,
     Value,
     joint_state,
+    read_joint_state,
     run_node,
 )
 
@@ -73,7 +77,8 @@ class SensorNode(Node):
 
     def __init__(self, name: str = 'sensors', **kwargs: object) -> None:
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
-        self.table = ParameterTable(self, PARAMS, check=self._check)
+        self.rejections = Rejections(self)
+        self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
         self.stage = build_sensors(self.table.values)
         self.measured_pub = self.create_publisher(JointStateMsg, '/joint_states/measured',
                                                   STREAM_QOS)
@@ -90,14 +95,13 @@ class SensorNode(Node):
         return ''
 
     def _on_state(self, message: JointStateMsg) -> None:
-        names = list(message.name)
-        try:
-            i, j = names.index(JOINT_NAMES[0]), names.index(JOINT_NAMES[1])
-        except ValueError:
-            self.get_logger().error(f'/joint_states without joints {JOINT_NAMES}: {names}')
+        state = self.rejections.admit('joint_states',
+                                      lambda: read_joint_state(message, JOINT_NAMES),
+                                      kept='no measured or estimated state for this stamp; '
+                                           'encoders and observers as after the last valid one')
+        if state is None:
             return
-        pos, vel = message.position, message.velocity
-        sample = self.stage.sample(JointState(pos[i], pos[j], vel[i], vel[j]))
+        sample = self.stage.sample(state)
         ns = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
         estimate = sample.estimate
         self.measured_pub.publish(joint_state(ns, JOINT_NAMES,

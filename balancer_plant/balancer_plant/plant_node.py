@@ -4,6 +4,12 @@ Lockstep (default): publishes /clock and /joint_states of step k, then integrate
 the /hip_command (and /joint_states/reference) answering step k has arrived; a bounded wait names
 the missing input. Real-time: steps on the wall clock with the latest command, counting late and
 missing ones. Starts stepping when its ``~/start`` service is called (std_srvs/Trigger).
+
+A /hip_command whose value is not finite is refused (logged, on /diagnostics) and the previous
+valid command's value (before any, the hold command) stands in for it, so the step is still
+integrated and lockstep goes on. A command in the wrong mode (torque for a servo plant or the
+reverse) is a fault: the plant stops stepping, says why in PlantStatus.fault and on
+/diagnostics, and goes on answering; so is a missing input in lockstep (PlantStatus.fault only).
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from balancer_plant.node_support import (
     STREAM_QOS,
     Param,
     ParameterTable,
+    Rejections,
     Value,
     joint_state,
     run_node,
@@ -81,7 +88,8 @@ class PlantNode(Node):
 
     def __init__(self, name: str = 'plant', **kwargs: object) -> None:
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
-        self.table = ParameterTable(self, PARAMS, check=self._check)
+        self.rejections = Rejections(self)
+        self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
         p = self.table
         self.stage = build_plant(p.values)
         self.model = self.stage.model
@@ -175,11 +183,27 @@ class PlantNode(Node):
             self._try_advance()
 
     def _on_command(self, message: HipCommand) -> None:
+        message = self._admit(message)
         if message.step < self.k and self.phase == 'running':
             self.late += 1
         self.command = message
         if self.lockstep:
             self._try_advance()
+
+    def _admit(self, message: HipCommand) -> HipCommand:
+        """The command as the plant uses it: a non-finite value is refused and the previous
+        valid command's value (before any, the hold command) stands in for it."""
+        if math.isfinite(message.value):
+            self.rejections.accept('hip_command')
+            return message
+        held = self._hold if self.command is None else float(self.command.value)
+        self.rejections.reject('hip_command', f'/hip_command value {message.value} for step '
+                               f'{message.step} is not finite', repeat_key='not finite',
+                               value=message.value, step=message.step,
+                               kept=f'the previous command {held:g} for this step')
+        substitute = HipCommand(mode=message.mode, value=held, step=message.step)
+        substitute.header = message.header
+        return substitute
 
     def _try_advance(self) -> None:
         command = self.command
@@ -242,11 +266,18 @@ class PlantNode(Node):
             missing = '/joint_states/reference'
             hint = f'{self.count_publishers(missing)} publisher(s) of {missing}'
         self._fault(f'no {missing} for step {self.k} (t = {t:.3f} s) within {timeout:g} s: '
-                    f'{hint}; is the controller (or sensor) node running?')
+                    f'{hint}; is the controller (or sensor) node running?', rejected_input='')
 
-    def _fault(self, reason: str) -> None:
+    def _fault(self, reason: str, rejected_input: str = 'hip_command') -> None:
+        """Stop stepping; PlantStatus.fault says why. A fault caused by a bad input (by default a
+        /hip_command in the wrong mode) is also a rejection on /diagnostics; a missing input
+        (``rejected_input=''``) is only logged."""
         self.phase = 'fault'
-        self.get_logger().error(reason)
+        if rejected_input:
+            self.rejections.reject(rejected_input, reason, step=self.k,
+                                   kept=f'the state of step {self.k}; the plant stopped stepping')
+        else:
+            self.get_logger().error(reason)
         _, ns = self._t(self.k)
         self.status_pub.publish(self._status(ns, fault=reason))
 
