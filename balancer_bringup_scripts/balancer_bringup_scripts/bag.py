@@ -3,7 +3,8 @@
 A bag written here has the topics of :mod:`balancer_bringup_scripts.topics`, one message per trace
 row on each, header stamps and log times at the row's sim time, and the run's description as JSON
 (``custom_data`` of metadata.yaml and one /run_info message). A bag recorded from the running nodes
-has the same topics, so :func:`read_trace_bag` turns either into a Trace for metrics and plots.
+has the same topics, so :func:`read_trace_bag` turns either into a Trace for metrics and plots,
+and also /diagnostics, the inputs the nodes refused (:func:`read_rejections`).
 Pure Python (rosbags), no rclpy.
 """
 
@@ -15,7 +16,7 @@ import json
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ from balancer_bringup_scripts.topics import (
     BALANCE_SETPOINT,
     CLOCK,
     CONTROLLER_STATE,
+    DIAGNOSTICS,
     HIP_COMMAND,
     JOINT_NAMES,
     JOINT_STATES,
@@ -58,6 +60,9 @@ RUN_INFO_KEY = 'balancer_run_info'
 RUN_INFO_VERSION = 1
 NOT_IN_TRACE = math.nan
 """ControllerState fields a trace does not hold (L, L_d, X, X rate) are written as NaN."""
+
+DIAGNOSTIC_ERROR = 2
+"""diagnostic_msgs/DiagnosticStatus level ERROR: the level of a refused input."""
 
 LATCHED = Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL,
               QosTime(0, 0), QosTime(0, 0), QosLiveliness.AUTOMATIC, QosTime(0, 0), False)
@@ -339,6 +344,57 @@ def run_info_text(reader: AnyReader) -> str | None:
     return None
 
 
+@dataclass(frozen=True)
+class Rejection:
+    """An input a node refused, from /diagnostics (a status at level ERROR), or a streak of them.
+
+    The nodes report a streak of identical per-step refusals only now and then, each with its
+    ``count`` so far (balancer_plant.node_support.Rejections); a streak is one Rejection here.
+    """
+
+    time: float
+    """Sim time (s) of the first report: the bag's log time (the latest /clock then)."""
+    name: str
+    """'<node>/<input>', e.g. 'controller/balance_setpoint'."""
+    message: str
+    """The reason."""
+    values: dict[str, str]
+    """The status' key/values: what was refused, what was kept, ..."""
+    count: int = 1
+
+    def line(self) -> str:
+        """One line for a person: where, when, why, what was kept, how many in a row."""
+        kept = f' (kept: {self.values["kept"]})' if 'kept' in self.values else ''
+        times = f' [{self.count} in a row]' if self.count > 1 else ''
+        return f'{self.name} at t = {self.time:.3f} s: {self.message}{kept}{times}'
+
+
+def read_rejections(folder: Path) -> list[Rejection]:
+    """The refused inputs a bag holds on /diagnostics, in time order (none without the topic)."""
+    with open_bag(folder) as reader:
+        connections = [c for c in reader.connections if c.topic == DIAGNOSTICS]
+        if not connections:  # rosbags reads every topic when given no connections
+            return []
+        rejections: list[Rejection] = []
+        streaks: dict[str, int] = {}
+        for connection, timestamp, raw in reader.messages(connections=connections):
+            message: Any = reader.deserialize(raw, connection.msgtype)
+            for status in message.status:
+                if int(status.level) != DIAGNOSTIC_ERROR:
+                    continue
+                values = {str(item.key): str(item.value) for item in status.values}
+                count = int(values.get('count', '1'))
+                name = str(status.name)
+                if count > 1 and name in streaks:  # a later report of the same streak
+                    index = streaks[name]
+                    rejections[index] = replace(rejections[index], count=count)
+                    continue
+                streaks[name] = len(rejections)
+                rejections.append(Rejection(timestamp / 1e9, name, str(status.message), values,
+                                            count))
+    return rejections
+
+
 def bag_info(folder: Path) -> str:
     """What ``ros2 bag info`` shows: files, size, storage, duration, start, end, topics; the run."""
     metadata = read_metadata(folder)
@@ -367,6 +423,10 @@ def bag_info(folder: Path) -> str:
     lines.append(f'topics:    {len(topics)}')
     lines.extend(f'  {topic:<{width}}  {topic_info.msgtype!s:<{type_width}}  '
                  f'{topic_info.msgcount:>8} msgs' for topic, topic_info in topics)
+    rejections = read_rejections(folder)
+    lines.append(f'rejections: {sum(r.count for r in rejections)} (inputs the nodes refused, '
+                 f'from {DIAGNOSTICS})')
+    lines.extend(f'  {rejection.line()}' for rejection in rejections)
     return '\n'.join(lines)
 
 

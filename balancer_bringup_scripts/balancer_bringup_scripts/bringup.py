@@ -3,9 +3,10 @@
 Starts the plant, sensor, controller and reference nodes (each its own process, or all in this
 one with ``--single-process``), records every topic into a rosbag2 MCAP bag from the moment the
 graph is connected, starts the plant once the controller holds the whole reference, waits for
-the run to end (or Ctrl-C with ``--duration 0``), stops everything, and reports from the bag.
-Exit code 0, 1 if the robot fell, 2 on bad input, 3 if the graph failed (a node died, an input
-went missing).
+the run to end (or Ctrl-C with ``--duration 0``), stops everything, and reports from the bag,
+with one line per input a node refused (from /diagnostics). Exit code 0, 1 if the robot fell, 2
+on bad input, 3 if the graph failed (a node died, an input went missing, the controller refused
+part of the scenario's reference).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_srvs.srv import Trigger
 
-from balancer_bringup_scripts.bag import read_trace_bag, run_info_json
+from balancer_bringup_scripts.bag import read_rejections, read_trace_bag, run_info_json
 from balancer_bringup_scripts.cli_common import Progress
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.graph_params import (
@@ -56,6 +57,7 @@ from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import step_window
 from balancer_bringup_scripts.topics import (
     CONTROLLER_STATE,
+    DIAGNOSTICS,
     HIP_COMMAND,
     JOINT_STATES,
     JOINT_STATES_ESTIMATED,
@@ -255,10 +257,18 @@ class Graph:
                 return False
             if not pending[0].done():
                 return False
-            status = json.loads(pending.pop().result().message)
-            return all(status[key] >= value for key, value in expected.items())
+            status.update(json.loads(pending.pop().result().message))
+            return status['rejected'] > 0 or all(status[key] >= value
+                                                 for key, value in expected.items())
+        status: dict[str, int] = {}
         self.wait_for(has_reference, CONNECT_TIMEOUT, f'the controller to hold the reference '
                       f'({expected})')
+        if status['rejected']:  # the run would not be the scenario's: stop, once it is recorded
+            self.wait_for(lambda: self.recorder.counts[DIAGNOSTICS] >= status['rejected'],
+                          CONNECT_TIMEOUT, 'the recorder to receive the refusals')
+            raise GraphError(f'the controller refused {status["rejected"]} of the '
+                             f'setpoint(s) and trajectory(ies) of the scenario\'s command '
+                             f'(the reasons are listed above)')
 
     def start(self) -> None:
         """Tell the plant to start stepping."""
@@ -432,6 +442,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 def report(result: RunResult, scenario: Scenario, controller: str) -> int:
     """Metrics table and plot from the bag; the exit code."""
     trace = result.trace
+    for rejection in read_rejections(result.bag):
+        print(f'rejected: {rejection.line()}', file=sys.stderr)
     print(f'bag: {result.bag} ({len(trace)} steps)')
     if len(trace):
         print(format_table([(controller, compute_metrics(trace))]))

@@ -34,6 +34,9 @@ CLOCK = '/clock'
 """rosgraph_msgs/Clock: the sim time."""
 RUN_INFO = '/run_info'
 """std_msgs/String, one message (transient local): the run's description as JSON."""
+DIAGNOSTICS = '/diagnostics'
+"""diagnostic_msgs/DiagnosticArray (REP 107): every input a node refused, one status each, level
+ERROR, name '<node>/<input>', message the reason (balancer_plant.node_support.Rejections)."""
 
 TOPIC_TYPES: dict[str, str] = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
@@ -53,5 +56,6 @@ GRAPH_TOPIC_TYPES: dict[str, str] = {
     **TOPIC_TYPES,
     HIP_TRAJECTORY: 'trajectory_msgs/msg/JointTrajectory',
     ROBOT_MARKERS: 'visualization_msgs/msg/MarkerArray',
+    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
-"""Every topic of the running graph (what the bringup records): the bag's topics and two more."""
+"""Every topic of the running graph (what the bringup records): the bag's topics and three more."""
