@@ -17,10 +17,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from balancer_bringup_scripts.bag import read_trace_bag
@@ -117,22 +115,6 @@ def test_swapping_the_controller_mid_run(tmp_path: Path) -> None:
                 topics=['/controller_state'])]
     assert names[0] == 'angular_momentum'
     assert names[-1] == 'lqr'
-
-
-@pytest.fixture
-def nodes() -> Any:
-    context = Context()
-    rclpy.init(context=context)
-    made: list[Any] = []
-
-    def make(cls: type[Any], **kwargs: Any) -> Any:
-        node = cls(context=context, **kwargs)
-        made.append(node)
-        return node
-    yield make
-    for node in made:
-        node.destroy_node()
-    context.try_shutdown()
 
 
 @pytest.mark.parametrize(('name', 'value', 'reason'), [
@@ -251,14 +233,8 @@ FALLING = ('duration: 3\ninitial_state: {q1: 60 deg, q2: 0}\ncontroller: {params
            'command: [{at: 0, step: 0.1}]\n')
 
 
-def run_bringup(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    """balancer-bringup in a process of its own, as a user runs it."""
-    return subprocess.run([sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup',
-                           *args, '--quiet'], capture_output=True, text=True, cwd=cwd,
-                          timeout=180, check=False)
-
-
-def test_a_fall_on_the_graph_is_reported_with_its_time_and_exit_code_1(tmp_path: Path) -> None:
+def test_a_fall_on_the_graph_is_reported_with_its_time_and_exit_code_1(
+        tmp_path: Path, run_bringup: Callable[..., subprocess.CompletedProcess[str]]) -> None:
     scenario_file = tmp_path / 'fall.yaml'
     scenario_file.write_text(FALLING, encoding='utf-8')
     result = run_bringup(str(scenario_file), '--bag', str(tmp_path / 'bag'), cwd=tmp_path)
@@ -272,7 +248,8 @@ def test_a_fall_on_the_graph_is_reported_with_its_time_and_exit_code_1(tmp_path:
     assert compute_metrics(recorded).fell
 
 
-def test_realtime_mode_runs_on_the_wall_clock_and_counts_late_commands(tmp_path: Path) -> None:
+def test_realtime_mode_runs_on_the_wall_clock_and_counts_late_commands(
+        tmp_path: Path, run_bringup: Callable[..., subprocess.CompletedProcess[str]]) -> None:
     bag = tmp_path / 'bag'
     started = time.monotonic()
     result = run_bringup('straighten', '--mode', 'realtime', '--duration', '2',

@@ -124,6 +124,24 @@ def test_angles_accept_degrees_and_radians() -> None:
     (with_changes(sweep={'parameter': 'pole', 'values': [5, -1]}), r'sweep.values\[1\]'),
     (with_changes(sweep={'parameter': 'gain', 'values': [5]}), 'sweep.parameter'),
     ([1, 2], 'expected a mapping'),
+    # a required field missing
+    ({key: value for key, value in BASE.items() if key != 'duration'},
+     r'^duration: missing \(required\)'),
+    (with_changes(command=[{'at': 0, 'ramp': 0.5}]), r'command\[0\].duration: missing'),
+    (with_changes(command=[{'step': 0.5}]), r'command\[0\].at: missing'),
+    # an unknown key in a nested section
+    (with_changes(command=[{'at': 0, 'step': 0, 'hold': 1}]), r'command\[0\]: unknown.*hold'),
+    (with_changes(controller={'name': 'lqr', 'gains': {}}), 'controller: unknown.*gains'),
+    (with_changes(imperfections={'delayy': True}), 'imperfections: unknown.*delayy'),
+    # a unit where the field takes a bare SI number, or a unit that is not an angle's
+    (with_changes(duration='2 s'), "duration: expected a number in s, got '2 s'"),
+    (with_changes(initial_state={'q2': 0, 'q1_dot': '10 deg/s'}),
+     "initial_state.q1_dot: expected a number in rad/s, got '10 deg/s'"),
+    (with_changes(command=[{'at': '500 ms', 'step': 0}]), r'command\[0\].at: expected a number'),
+    (with_changes(initial_state={'q2': '90 grad'}), 'initial_state.q2: expected an angle'),
+    (with_changes(robot={'m1': '0.5 kg'}), "m1 must be a number, got '0.5 kg'"),
+    (with_changes(controller={'params': {'pole': '7 1/s'}}),
+     "controller.params: angular_momentum: parameter pole must be a number, got '7 1/s'"),
 ])
 def test_malformed_scenarios_name_the_offending_field(data: Any, message: str) -> None:
     with pytest.raises(ScenarioError, match=message):

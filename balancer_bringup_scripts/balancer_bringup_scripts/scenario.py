@@ -235,11 +235,14 @@ def parse_scenario(data: Any, *, default_name: str = 'scenario', source: str = '
     controller = ctrl.text('name', 'angular_momentum')
     try:
         cls = controller_class(controller)
+    except BalancerError as error:
+        raise ScenarioError(f'{ctrl.path("name")}: {error}') from None
+    try:
         params = cls.resolve_parameters(Section(ctrl.raw('params', {}), ctrl.path('params')).data)
     except ScenarioError:
         raise
     except BalancerError as error:
-        raise ScenarioError(f'{ctrl.path("name")}: {error}') from None
+        raise ScenarioError(f'{ctrl.path("params")}: {error}') from None
     controller_model = robot_parameters(ctrl.raw('model', 'same'), ctrl.path('model'),
                                         same_as=robot)
     ctrl.finish()
