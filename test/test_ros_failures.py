@@ -18,7 +18,7 @@ from typing import Any
 import pytest
 from rosbags.highlevel import AnyReader
 
-from balancer_bringup_scripts.bag import read_trace_bag
+from balancer_bringup_scripts.bag import read_trace_bag, write_trace_bag
 from balancer_bringup_scripts.bringup import Graph, RunResult, describe, main, report, run_graph
 from balancer_bringup_scripts.graph_params import PLANT, graph_params
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
@@ -111,6 +111,7 @@ def test_the_bringup_reports_a_safe_state_and_a_fall_and_exits_3(
     trace = offline(scenario)
     trace.fall_time, trace.fall_reason = 0.2, 'the tip of link 2 touched the ground'
     fault = 'command watchdog: no fresh command for more than 0.05 s'
+    write_trace_bag(trace, tmp_path / 'bag')  # report() reads the refusals from the bag
     result = RunResult(tmp_path / 'bag', trace, fault, steps=len(trace),
                        link={'sent': 200, 'dropped': 7, 'delivered': 193, 'pending': 0})
     linked = scenario.with_imperfections(link=LinkParameters(loss=0.05))

@@ -3,10 +3,12 @@
 Starts the plant, sensor, controller and reference nodes (each its own process, or all in this
 one with ``--single-process``), records every topic into a rosbag2 MCAP bag from the moment the
 graph is connected, starts the plant once the controller holds the whole reference, waits for
-the run to end (or Ctrl-C with ``--duration 0``), stops everything, and reports from the bag.
-With ``--link-delay``/``--link-loss`` (real-time mode) a relay node between the controller and
-the plant delays and drops commands. Exit code 0, 1 if the robot fell, 2 on bad input, 3 if the
-graph failed (a node died, an input went missing, the plant's command watchdog tripped).
+the run to end (or Ctrl-C with ``--duration 0``), stops everything, and reports from the bag,
+with one line per input a node refused (from /diagnostics). With ``--link-delay``/``--link-loss``
+(real-time mode) a relay node between the controller and the plant delays and drops commands.
+Exit code 0, 1 if the robot fell, 2 on bad input, 3 if the graph failed (a node died, an input
+went missing, the plant's command watchdog tripped, the controller refused part of the
+scenario's reference).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from std_srvs.srv import Trigger
 
-from balancer_bringup_scripts.bag import read_trace_bag, run_info_json
+from balancer_bringup_scripts.bag import read_rejections, read_trace_bag, run_info_json
 from balancer_bringup_scripts.cli_common import (
     Progress,
     add_link_arguments,
@@ -65,6 +67,7 @@ from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import step_window
 from balancer_bringup_scripts.topics import (
     CONTROLLER_STATE,
+    DIAGNOSTICS,
     HIP_COMMAND,
     JOINT_STATES,
     JOINT_STATES_ESTIMATED,
@@ -281,15 +284,24 @@ class Graph:
                                   float(self.params[REFERENCE]['sine_spacing']))
         setpoints = sum(isinstance(e, Setpoint) for e in entries)
         expected = {'setpoints': setpoints, 'trajectories': len(entries) - setpoints}
-        self.poll_status(f'/{CONTROLLER}/reference_status', expected,
-                         f'the controller to hold the reference ({expected})')
+        status = self.poll_status(f'/{CONTROLLER}/reference_status', expected,
+                                  f'the controller to hold the reference ({expected})',
+                                  stop=lambda status: status['rejected'] > 0)
+        if status['rejected']:  # the run would not be the scenario's: stop, once it is recorded
+            if self.recorder.writer is not None:
+                self.wait_for(lambda: self.recorder.counts[DIAGNOSTICS] >= status['rejected'],
+                              CONNECT_TIMEOUT, 'the recorder to receive the refusals')
+            raise GraphError(f'the controller refused {status["rejected"]} of the '
+                             f'setpoint(s) and trajectory(ies) of the scenario\'s command '
+                             f'(the reasons are listed above, and on /diagnostics)')
         if self.linked:  # the graph's counts can run ahead of the relay's own endpoint matches
             self.poll_status(f'/{LINK}/status', {'inputs': 1, 'outputs': 2},
                              'the link relay to match the controller and the plant')
 
-    def poll_status(self, service: str, expected: dict[str, int], what: str) -> None:
+    def poll_status(self, service: str, expected: dict[str, int], what: str,
+                    stop: Callable[[dict[str, Any]], bool] | None = None) -> dict[str, Any]:
         """Ask a Trigger service whose answer is JSON until each ``expected`` key is at least
-        its value.
+        its value (or ``stop`` holds for the answer); the last answer.
 
         A request unanswered after :data:`ANSWER_TIMEOUT` is given up and asked again: a server
         that answers before its reply reaches a matched reader loses the answer ("failed to send
@@ -307,9 +319,12 @@ class Graph:
             if not pending:
                 pending.append((client.call_async(Trigger.Request()), time.monotonic()))
                 return False
-            status = json.loads(pending.pop()[0].result().message)
-            return all(status[key] >= value for key, value in expected.items())
+            status.update(json.loads(pending.pop()[0].result().message))
+            return bool(stop and stop(status)) or all(status[key] >= value
+                                                      for key, value in expected.items())
+        status: dict[str, Any] = {}
         self.wait_for(answered, CONNECT_TIMEOUT, what)
+        return status
 
     def start(self) -> None:
         """Tell the plant to start stepping."""
@@ -548,6 +563,8 @@ def report(result: RunResult, scenario: Scenario, controller: str,
            json_path: Path | None = None) -> int:
     """Metrics table, command counts and plot from the bag (and JSON); the exit code."""
     trace = result.trace
+    for rejection in ([] if result.bag is None else read_rejections(result.bag)):
+        print(f'rejected: {rejection.line()}', file=sys.stderr)
     if result.bag is None:
         print(f'no bag (--no-bag): {result.steps} steps')
     else:

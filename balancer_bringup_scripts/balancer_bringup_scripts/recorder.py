@@ -24,6 +24,7 @@ from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag_types import balancer_typestore
 from balancer_bringup_scripts.topics import (
     BALANCE_SETPOINT,
+    DIAGNOSTICS,
     GRAPH_TOPIC_TYPES,
     HIP_TRAJECTORY,
     PLANT_STATUS,
@@ -38,9 +39,13 @@ RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20_000,
 """Per-step topics: a deep reader queue, so a recorder that falls behind loses nothing."""
 
 
-LOGGED_AT_ARRIVAL = frozenset({ROBOT_MARKERS, BALANCE_SETPOINT, HIP_TRAJECTORY})
-"""Topics logged at the latest step's time: no stamp (markers), or one that names when the
-reference takes effect rather than when it was sent."""
+LOGGED_AT_ARRIVAL = frozenset({ROBOT_MARKERS, BALANCE_SETPOINT, HIP_TRAJECTORY, DIAGNOSTICS})
+"""Topics logged at the latest step's time: no stamp (markers), one that names when the reference
+takes effect rather than when it was sent, or one on the node's wall clock (diagnostics)."""
+MARKER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+"""/robot_markers: the plant's publisher is volatile, which a transient-local reader refuses."""
 _STAMP = {0: struct.Struct('>iI'), 1: struct.Struct('<iI')}
 """sec, nanosec after the 4-byte CDR encapsulation header, by its endianness byte."""
 
@@ -93,8 +98,10 @@ class Recorder(Node):
             self.connections[topic] = self.writer.add_connection(
                 topic, msgtype, typestore=self.store,
                 offered_qos_profiles=[LATCHED] if latched else [])
-            self.create_subscription(message_class(msgtype), topic, self._writer_for(topic),
-                                     SCHEDULE_QOS if latched else RECORD_QOS, raw=True)
+            qos = SCHEDULE_QOS if latched else MARKER_QOS if topic == ROBOT_MARKERS else (
+                RECORD_QOS)
+            self.create_subscription(message_class(msgtype), topic, self._writer_for(topic), qos,
+                                     raw=True)
 
     def _follow_status(self, raw: bytes) -> None:
         self._status_raw = raw

@@ -24,7 +24,14 @@ from std_srvs.srv import Trigger
 
 from balancer_msgs.msg import HipCommand
 from balancer_plant.link_faults import MAX_DELAY, LinkFaults, LinkParameters
-from balancer_plant.node_support import STREAM_QOS, Param, ParameterTable, run_node, stamp_to_ns
+from balancer_plant.node_support import (
+    STREAM_QOS,
+    Param,
+    ParameterTable,
+    Rejections,
+    run_node,
+    stamp_to_ns,
+)
 
 LINK_INPUT = '/link/hip_command'
 """Where the relay listens: the controller's /hip_command remapped here."""
@@ -44,7 +51,8 @@ class LinkNode(Node):
 
     def __init__(self, name: str = 'link', **kwargs: object) -> None:
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
-        self.table = ParameterTable(self, PARAMS)
+        self.rejections = Rejections(self)
+        self.table = ParameterTable(self, PARAMS, rejections=self.rejections)
         p = self.table
         self.faults: LinkFaults[HipCommand] = LinkFaults(LinkParameters(
             delay=float(p['delay']), loss=float(p['loss']), seed=int(p['seed'])))
