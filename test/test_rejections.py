@@ -39,6 +39,7 @@ from balancer_control.balance_range import check_entry, check_target, entry_targ
 from balancer_control.controller_node import ControllerNode
 from balancer_control.controllers.angular_momentum import AngularMomentumController
 from balancer_control.controllers.base import Controller, Reference
+from balancer_control.controllers.grizzle import ControllerSingularityError
 from balancer_control.reference_schedule import check_setpoint, check_trajectory
 from balancer_control.registry import CONTROLLERS, make_controller
 from balancer_control.sensor_node import SensorNode
@@ -504,6 +505,26 @@ def test_a_non_finite_command_is_refused_and_the_previous_one_held(probe: Probe)
 
 
 @ros
+def test_a_malformed_reference_is_ignored_and_the_plant_steps_on(probe: Probe) -> None:
+    """A /joint_states/reference naming 'hip' without a position (or a NaN one) does not count
+    as the step's reference: the step waits for a valid one, and the plant stays up."""
+    probe.add(PlantNode)
+    states = probe.listen('/joint_states', JointStateMsg)
+    reports = probe.listen('/plant_status', PlantStatus)
+    assert probe.trigger('/plant/start').success
+    probe.wait_for(lambda: bool(states), 'the plant state of step 0')
+    probe.publish('/joint_states/reference', joint_state(0, ('foot', 'hip'), (0.0,)))
+    probe.publish('/joint_states/reference', joint_state(0, ('hip',), (math.nan,)))
+    command = HipCommand(mode=0, value=0.3, step=0)
+    command.header.stamp = states[0].header.stamp
+    probe.publish('/hip_command', command)
+    plant_step(probe, states, 0, 0.3)  # the valid reference completes step 0
+    probe.wait_for(lambda: len(reports) == 1, 'the status of step 0')
+    assert reports[0].hip_torque == 0.3
+    assert reports[0].q1_reference == pytest.approx(RobotModel(TABLE1_SIMULATOR).balanced_q1(0.0))
+
+
+@ros
 def test_a_command_in_the_wrong_mode_is_a_fault_reported_and_the_plant_answers(
         probe: Probe) -> None:
     probe.add(PlantNode)
@@ -563,3 +584,24 @@ def test_the_bringup_stops_when_the_controller_refuses_the_scenarios_command(
             'balance at this setpoint: q2d = 2.5 rad') in result.stderr
     assert 'the controller refused 1 of the setpoint(s) and trajectory(ies)' in result.stderr
     assert [r.name for r in read_rejections(bag)] == ['controller/balance_setpoint']
+
+
+@ros
+def test_a_law_that_cannot_compute_sends_no_command_says_why_and_goes_on(
+        probe: Probe, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Grizzle's law at its singularity raises: no command (the plant's timeout or watchdog then
+    acts), a DiagnosticStatus naming the step, and the node answers the next estimate."""
+    node = controller(probe, controller='grizzle')
+    working = node.stage.step
+
+    def singular(state: JointState) -> Any:
+        raise ControllerSingularityError('|b| fell below 5 % of its value at the target')
+    monkeypatch.setattr(node.stage, 'step', singular)
+    commands = probe.listen('/hip_command', HipCommand)
+    probe.publish('/joint_states/estimated', estimate(0.0))
+    (status,) = probe.rejections('controller/control_law')
+    assert status.message.startswith('no command for step 0 (t = 0.000 s): |b| fell below')
+    monkeypatch.setattr(node.stage, 'step', working)
+    probe.publish('/joint_states/estimated', estimate(0.001))
+    probe.wait_for(lambda: bool(commands), 'a command once the law computes again')
+    assert [command.step for command in commands] == [1]

@@ -214,7 +214,14 @@ class ControllerNode(Node):
         estimate = self._read_estimate(message)
         if estimate is None:
             return
-        output = self.stage.step(estimate)
+        try:
+            output = self.stage.step(estimate)
+        except BalancerError as error:  # e.g. Grizzle's law at its singularity
+            self.rejections.reject('control_law', f'no command for step {k} (t = {t:.3f} s): '
+                                   f'{error}', repeat_key=type(error).__name__, step=k,
+                                   kept='no command: the plant times out (lockstep) or its '
+                                   'watchdog trips (real time)')
+            return
         reference = self.reference
         self.reference_pub.publish(joint_state(ns, JOINT_NAMES[1:], (reference.q2,),
                                                (reference.q2_dot,)))

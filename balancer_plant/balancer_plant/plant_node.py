@@ -204,9 +204,11 @@ class PlantNode(Node):
         self.latency.published(self.k, now)
 
     def _on_reference(self, message: JointStateMsg) -> None:
-        if 'hip' in message.name and message.position:
+        names = list(message.name)
+        index = names.index('hip') if 'hip' in names else -1
+        if 0 <= index < len(message.position) and math.isfinite(message.position[index]):
             self.reference_ns = stamp_to_ns(message.header.stamp)
-            q2 = float(message.position[list(message.name).index('hip')])
+            q2 = float(message.position[index])
             if q2 != self.q2_reference:
                 self.q2_reference = q2
                 try:
