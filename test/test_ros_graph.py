@@ -169,6 +169,38 @@ def test_a_dead_controller_is_reported_by_the_plant(tmp_path: Path) -> None:
         graph.close(describe(scenario, graph.recorder, 'angular_momentum'))
     assert 'no /hip_command for step' in fault
     assert waited < 30.0  # bounded: the plant did not hang
+    recorded = read_trace_bag(tmp_path / 'bag')  # the bag is intact up to the last step run
+    assert len(recorded) >= 200
+
+
+def test_a_killed_sensor_process_ends_the_run_with_exit_3_and_an_intact_bag(
+        tmp_path: Path) -> None:
+    """SIGKILL of the sensor node mid-run (separate processes): the bringup names it, exits 3,
+    closes the bag (readable, every recorded step) and leaves no process behind."""
+    bag = tmp_path / 'bag'
+    bringup = subprocess.Popen(
+        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup', 'straighten',
+         '--duration', '0', '--bag', str(bag), '--quiet'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 60.0
+        while recorded_bytes(bag) < 2**20 and time.monotonic() < deadline:
+            time.sleep(0.05)  # until the recorder has flushed its first 1 MiB chunk of steps
+        children = subprocess.run(['pgrep', '-P', str(bringup.pid)], capture_output=True,
+                                  text=True, check=False).stdout.split()
+        sensors = [pid for pid in children
+                   if 'sensor_node' in Path(f'/proc/{pid}/cmdline').read_text(errors='replace')]
+        assert len(sensors) == 1
+        os.kill(int(sensors[0]), signal.SIGKILL)
+        output, _ = bringup.communicate(timeout=120)
+    finally:
+        if bringup.poll() is None:
+            bringup.kill()
+    assert bringup.returncode == 3, output
+    assert 'sensors node exited' in output or 'no /hip_command for step' in output
+    for pid in children:
+        assert not Path(f'/proc/{pid}').exists(), f'child {pid} outlived the bringup'
+    assert len(read_trace_bag(bag)) > 0
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
