@@ -73,7 +73,8 @@ def test_the_ros_benchmark_smoke_run_writes_every_case(tmp_path: Path) -> None:
         assert case['fault'] == ''
         assert case['steps'] == 301
         assert case['rtf'] > 0
-    for case in results['realtime_cases'].values():
-        assert case['steps'] == 501
+    for case in results['realtime_cases'].values():  # on the wall clock: how far it gets
+        assert 0 < case['steps'] <= 501                 # depends on the machine's load
         assert 0.0 <= case['late_or_missing_fraction'] <= 1.0
+        assert {'latency_p50_ms', 'latency_p99_ms', 'latency_max_ms', 'late'} <= set(case)
     assert 'bare ring, single process' in done.stdout
