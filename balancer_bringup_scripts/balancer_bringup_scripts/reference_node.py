@@ -20,12 +20,11 @@ from balancer_msgs.msg import BalanceSetpoint
 from balancer_plant.errors import BalancerError
 from balancer_plant.node_support import (
     SCHEDULE_QOS,
-    Param,
     ParameterTable,
     Rejections,
-    Value,
     run_node,
 )
+from balancer_plant.parameters import Param, Value
 
 PARAMS = [
     Param('initial', 0.0, 'rad', 'q2d before the first segment (the initial hip angle)',

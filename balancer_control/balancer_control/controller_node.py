@@ -18,6 +18,7 @@ import argparse
 import json
 import math
 from collections.abc import Callable
+from dataclasses import replace
 from types import SimpleNamespace
 
 from rclpy.node import Node
@@ -38,26 +39,23 @@ from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, Robot
 from balancer_plant.node_support import (
     SCHEDULE_QOS,
     STREAM_QOS,
-    Param,
     ParameterTable,
     Rejections,
-    Value,
     joint_state,
     read_joint_state,
     run_node,
     stamp_to_ns,
 )
 from balancer_plant.param_tree import UNITS, flatten, rebuild
+from balancer_plant.parameters import Param, Value
 
 JOINT_NAMES = ('foot', 'hip')
 
 
 def gain_param(controller: str, spec: ParameterSpec) -> Param:
-    """A controller's ParameterSpec as the node parameter ``<controller>.<name>``."""
-    return Param(f'{controller}.{spec.name}', float(spec.default), spec.unit,
-                 f'{controller}: {spec.description}', minimum=spec.minimum,
-                 maximum=spec.maximum, exclusive_minimum=spec.exclusive_minimum,
-                 read_only=False)
+    """A controller's tunable as the node parameter ``<controller>.<name>`` (run-time tunable)."""
+    return replace(spec, name=f'{controller}.{spec.name}', default=float(spec.default),
+                   description=f'{controller}: {spec.description}', read_only=False)
 
 
 def node_params(default_controller: str) -> list[Param]:

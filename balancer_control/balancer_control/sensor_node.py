@@ -22,14 +22,13 @@ from balancer_plant.encoders import HIP_MOTOR_ENCODER, PASSIVE_JOINT_ENCODER, En
 from balancer_plant.errors import BalancerError
 from balancer_plant.node_support import (
     STREAM_QOS,
-    Param,
     ParameterTable,
     Rejections,
-    Value,
     joint_state,
     read_joint_state,
     run_node,
 )
+from balancer_plant.parameters import Param, Value
 
 JOINT_NAMES = ('foot', 'hip')
 JOINTS = {'q1': PASSIVE_JOINT_ENCODER, 'q2': HIP_MOTOR_ENCODER}

@@ -26,12 +26,12 @@ from balancer_msgs.msg import HipCommand
 from balancer_plant.link_faults import MAX_DELAY, LinkFaults, LinkParameters
 from balancer_plant.node_support import (
     STREAM_QOS,
-    Param,
     ParameterTable,
     Rejections,
     run_node,
     stamp_to_ns,
 )
+from balancer_plant.parameters import Param
 
 LINK_INPUT = '/link/hip_command'
 """Where the relay listens: the controller's /hip_command remapped here."""

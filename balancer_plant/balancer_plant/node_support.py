@@ -38,9 +38,7 @@ from sensor_msgs.msg import JointState as JointStateMsg
 
 from balancer_plant.errors import BalancerError
 from balancer_plant.model import JointState
-
-Value = bool | int | float | str
-"""A parameter value of the balancer nodes."""
+from balancer_plant.parameters import Param, Value
 
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -72,56 +70,27 @@ _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEG
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 
 
-@dataclass(frozen=True)
-class Param:
-    """A node parameter: name, default (its type is the parameter's), unit, meaning, range."""
-
-    name: str
-    default: Value
-    unit: str
-    description: str
-    minimum: float = -math.inf
-    maximum: float = math.inf
-    exclusive_minimum: bool = False
-    choices: tuple[str, ...] = ()
-    read_only: bool = True
-    """True for what builds the node (robot, initial state); False for run-time tunables."""
-
-    def descriptor(self) -> ParameterDescriptor:
-        """The ROS descriptor: type, description with unit and range, numeric range."""
-        unit = f' ({self.unit})' if self.unit else ''
-        limits = []
-        if self.choices:
-            limits.append(f'one of: {", ".join(self.choices)}')
-        if math.isfinite(self.minimum):
-            limits.append(f'{">" if self.exclusive_minimum else ">="} {self.minimum:g}')
-        if math.isfinite(self.maximum):
-            limits.append(f'<= {self.maximum:g}')
-        text = f'{self.description}{unit}' + (f' [{"; ".join(limits)}]' if limits else '')
-        descriptor = ParameterDescriptor(name=self.name, type=_TYPES[type(self.default)],
-                                         description=text, read_only=self.read_only)
-        bounded = math.isfinite(self.minimum) and math.isfinite(self.maximum)
-        if bounded and isinstance(self.default, float):
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=float(self.minimum), to_value=float(self.maximum), step=0.0)]
-        elif bounded and isinstance(self.default, int) and not isinstance(self.default, bool):
-            descriptor.integer_range = [IntegerRange(from_value=int(self.minimum),
-                                                     to_value=int(self.maximum), step=1)]
-        return descriptor
-
-    def problem(self, value: Any) -> str:
-        """Why ``value`` is refused, or '' if it is fine."""
-        if isinstance(value, float) and not math.isfinite(value):
-            return f'{self.name} must be finite, got {value}'
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            low = value <= self.minimum if self.exclusive_minimum else value < self.minimum
-            if low or value > self.maximum:
-                left = '(' if self.exclusive_minimum else '['
-                return (f'{self.name} = {value:g} {self.unit} is outside {left}{self.minimum:g}, '
-                        f'{self.maximum:g}]: {self.description}')
-        if self.choices and value not in self.choices:
-            return f'{self.name} = {value!r} is not one of: {", ".join(self.choices)}'
-        return ''
+def descriptor(param: Param) -> ParameterDescriptor:
+    """The ROS descriptor of a parameter: type, description with unit and range, numeric range."""
+    unit = f' ({param.unit})' if param.unit else ''
+    limits = []
+    if param.choices:
+        limits.append(f'one of: {", ".join(param.choices)}')
+    if math.isfinite(param.minimum):
+        limits.append(f'{">" if param.exclusive_minimum else ">="} {param.minimum:g}')
+    if math.isfinite(param.maximum):
+        limits.append(f'<= {param.maximum:g}')
+    text = f'{param.description}{unit}' + (f' [{"; ".join(limits)}]' if limits else '')
+    result = ParameterDescriptor(name=param.name, type=_TYPES[type(param.default)],
+                                 description=text, read_only=param.read_only)
+    bounded = math.isfinite(param.minimum) and math.isfinite(param.maximum)
+    if bounded and isinstance(param.default, float):
+        result.floating_point_range = [FloatingPointRange(
+            from_value=float(param.minimum), to_value=float(param.maximum), step=0.0)]
+    elif bounded and isinstance(param.default, int) and not isinstance(param.default, bool):
+        result.integer_range = [IntegerRange(from_value=int(param.minimum),
+                                             to_value=int(param.maximum), step=1)]
+    return result
 
 
 T = TypeVar('T')
@@ -247,7 +216,7 @@ class ParameterTable:
             raise BalancerError(f'{node.get_name()}: unknown parameter(s) {", ".join(unknown)}; '
                                 f'it takes: {", ".join(self.params)}')
         for param in params:
-            value = node.declare_parameter(param.name, param.default, param.descriptor()).value
+            value = node.declare_parameter(param.name, param.default, descriptor(param)).value
             self.values[param.name] = value
         self._declaring = False
         reason = self._check(dict(self.values)) if self._check else ''

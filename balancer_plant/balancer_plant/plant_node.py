@@ -36,16 +36,15 @@ from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, Robot
 from balancer_plant.motor import ActuatorParameters
 from balancer_plant.node_support import (
     STREAM_QOS,
-    Param,
     ParameterTable,
     Rejections,
-    Value,
     joint_state,
     run_node,
     stamp,
     stamp_to_ns,
 )
 from balancer_plant.param_tree import UNITS, flatten, rebuild
+from balancer_plant.parameters import Param, Value
 from balancer_plant.plant_stage import DrivenPlant, PeriodRecord, PlantStage, TorqueSource
 from balancer_plant.watchdog import (
     COMMAND_WATCHDOG,

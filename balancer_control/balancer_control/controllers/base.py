@@ -17,35 +17,11 @@ from typing import Any, ClassVar, NamedTuple
 
 from balancer_plant.errors import ParameterError, TargetError
 from balancer_plant.model import JointState, RobotModel
+from balancer_plant.parameters import Param
 
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """A tunable of a controller: name, default, unit, meaning and range (also a ROS parameter)."""
-
-    name: str
-    default: float
-    unit: str
-    description: str
-    minimum: float = -math.inf
-    maximum: float = math.inf
-    exclusive_minimum: bool = False
-
-    def check(self, value: Any, *, owner: str) -> float:
-        """Return ``value`` as a float if it is within range, else raise ParameterError."""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f'{owner}: parameter {self.name} must be a number, '
-                                 f'got {value!r}')
-        number = float(value)
-        if not math.isfinite(number):
-            raise ParameterError(f'{owner}: parameter {self.name} must be finite, got {number}')
-        low_ok = number > self.minimum if self.exclusive_minimum else number >= self.minimum
-        if not low_ok or number > self.maximum:
-            low = '(' if self.exclusive_minimum else '['
-            raise ParameterError(f'{owner}: parameter {self.name} = {number:g} {self.unit} is '
-                                 f'outside {low}{self.minimum:g}, {self.maximum:g}]: '
-                                 f'{self.description}')
-        return number
+ParameterSpec = Param
+"""A controller's tunable (name, default, unit, meaning, range) is a :class:`Param`, the same
+description the nodes' parameters use (the controller node declares each as ``<law>.<name>``)."""
 
 
 def pole_spec(description: str, default: float = 7.0) -> ParameterSpec:

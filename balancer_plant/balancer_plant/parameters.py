@@ -1,0 +1,57 @@
+"""A parameter's description: name, default, unit, meaning, range; and the one check of a value.
+
+Pure (no rclpy): the nodes' parameter tables (:mod:`balancer_plant.node_support` makes the ROS
+descriptor of each) and the controllers' tunables (``Controller.parameters``) are all ``Param``s,
+so a range, a unit and a refusal read the same wherever a parameter is set.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from balancer_plant.errors import ParameterError
+
+Value = bool | int | float | str
+"""A parameter value."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """A parameter: name, default (its type is the parameter's), unit, meaning, range."""
+
+    name: str
+    default: Value
+    unit: str
+    description: str
+    minimum: float = -math.inf
+    maximum: float = math.inf
+    exclusive_minimum: bool = False
+    choices: tuple[str, ...] = ()
+    read_only: bool = True
+    """True for what builds a node (robot, initial state); False for run-time tunables."""
+
+    def problem(self, value: Any) -> str:
+        """Why ``value`` is refused, or '' if it is fine."""
+        if isinstance(value, float) and not math.isfinite(value):
+            return f'{self.name} must be finite, got {value}'
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            low = value <= self.minimum if self.exclusive_minimum else value < self.minimum
+            if low or value > self.maximum:
+                left = '(' if self.exclusive_minimum else '['
+                return (f'{self.name} = {value:g} {self.unit} is outside {left}{self.minimum:g}, '
+                        f'{self.maximum:g}]: {self.description}')
+        if self.choices and value not in self.choices:
+            return f'{self.name} = {value!r} is not one of: {", ".join(self.choices)}'
+        return ''
+
+    def check(self, value: Any, *, owner: str) -> float:
+        """``value`` as a float if it is a number this parameter takes, else ParameterError."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f'{owner}: parameter {self.name} must be a number, '
+                                 f'got {value!r}')
+        reason = self.problem(float(value))
+        if reason:
+            raise ParameterError(f'{owner}: parameter {reason}')
+        return float(value)
