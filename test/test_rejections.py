@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -196,6 +197,14 @@ class Probe:
                                                    for name, value in parameters.items()])
         self.executor.add_node(node)
         return node
+
+    def run(self, *command: str) -> subprocess.CompletedProcess[str]:
+        """Run a command (e.g. balancer-cmd) to its end while the probe's nodes spin."""
+        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   text=True)
+        self.wait_for(lambda: process.poll() is not None, f'{command[-1]!r} to finish')
+        stdout, stderr = process.communicate()
+        return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
 
     def wait_for(self, condition: Callable[[], bool], what: str) -> None:
         """Spin until ``condition()`` holds; fail the test after TIMEOUT seconds."""
@@ -605,3 +614,23 @@ def test_a_law_that_cannot_compute_sends_no_command_says_why_and_goes_on(
     probe.publish('/joint_states/estimated', estimate(0.001))
     probe.wait_for(lambda: bool(commands), 'a command once the law computes again')
     assert [command.step for command in commands] == [1]
+
+
+@ros
+def test_balancer_cmd_reports_the_controllers_verdict(probe: Probe) -> None:
+    """A setpoint balancer-cmd itself accepts but the active law cannot balance: the command
+    says the controller refused it, with the controller's reason, and exits 2."""
+    controller(probe, controller='angular_momentum_2012')
+    cmd = (sys.executable, '-P', '-m', 'balancer_bringup_scripts.cli_cmd', 'setpoint')
+    refused = probe.run(*cmd, '2.5')
+    assert refused.returncode == 2, refused.stderr
+    assert 'the controller refused the balance_setpoint: ' in refused.stderr
+    assert 'both links pointing upward' in refused.stderr
+    accepted = probe.run(*cmd, '0.5')
+    assert accepted.returncode == 0, accepted.stderr
+    assert 'accepted by the controller' in accepted.stdout
+    assert probe.reference_status()['rejected'] == 1
+    references = probe.listen('/joint_states/reference', JointStateMsg)
+    probe.publish('/joint_states/estimated', estimate(0.0))
+    probe.wait_for(lambda: bool(references), 'the reference in effect')
+    assert list(references[0].position) == [0.5]  # the accepted setpoint, not 2.5

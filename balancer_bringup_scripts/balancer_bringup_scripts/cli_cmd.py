@@ -1,13 +1,16 @@
 """``balancer-cmd``: drive a running balancer graph without ros2cli.
 
 Setpoints and trajectories take effect at once (stamp zero: the controller's present time);
-parameters go through the node's SetParameters service and a refusal prints the node's reason.
-Exit code 0, 1 if the graph is not there or refused, 2 on bad input.
+after sending one, the controller's verdict is read back (its ~/reference_status count of
+refusals, and the reason from /diagnostics). Parameters go through the node's SetParameters
+service. A refusal prints the node's reason. Exit code 0, 1 if the graph is not there, 2 on bad
+input (refused here or by the node).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,10 +20,12 @@ import rclpy
 import rclpy.duration
 import rclpy.task
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState as JointStateMsg
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from balancer_bringup_scripts.cli_sim import cli_angle
@@ -39,7 +44,7 @@ from balancer_control.reference_schedule import (
 from balancer_control.registry import controller_class
 from balancer_msgs.msg import BalanceSetpoint
 from balancer_plant.errors import BalancerError
-from balancer_plant.node_support import SCHEDULE_QOS, STREAM_QOS
+from balancer_plant.node_support import DIAGNOSTICS, DIAGNOSTICS_QOS, SCHEDULE_QOS, STREAM_QOS
 
 TIMEOUT = 5.0
 """Seconds to wait for the graph (a subscriber, a service, the present reference)."""
@@ -98,8 +103,31 @@ def _until(node: Node, condition: Any) -> Any:
     return future
 
 
+def reference_status(node: Node) -> dict[str, Any] | None:
+    """The controller's ~/reference_status (held entries, refusals, law), None if it is silent.
+
+    Asked up to three times: a server can lose the answer to a client whose reply reader has not
+    matched yet ("failed to send response").
+    """
+    client = node.create_client(Trigger, f'/{CONTROLLER}/reference_status')
+    try:
+        if not client.wait_for_service(timeout_sec=TIMEOUT):
+            return None
+        for _ in range(3):
+            future = client.call_async(Trigger.Request())
+            rclpy.spin_until_future_complete(node, future, timeout_sec=2.0)
+            if future.done():
+                status: dict[str, Any] = json.loads(future.result().message)
+                return status
+            client.remove_pending_request(future)
+        return None
+    finally:
+        node.destroy_client(client)
+
+
 def send(node: Node, entry: Entry) -> None:
-    """Publish a setpoint or trajectory once the controller subscribes; wait for delivery."""
+    """Publish a setpoint or trajectory once the controller subscribes, wait for delivery, and
+    read the controller's verdict: RefusedError with its reason if it refused the entry."""
     message = entry_message(entry)
     kind, topic = ((BalanceSetpoint, '/balance_setpoint') if isinstance(message, BalanceSetpoint)
                    else (JointTrajectory, '/hip_trajectory'))
@@ -108,9 +136,29 @@ def send(node: Node, entry: Entry) -> None:
         node, lambda: publisher.get_subscription_count() > 0), timeout_sec=TIMEOUT)
     if publisher.get_subscription_count() == 0:
         raise GraphMissingError(f'nobody subscribes to {topic}: is the controller running?')
+    before = reference_status(node)
+    refusals: list[str] = []  # the reasons of the controller's setpoint and trajectory refusals
+    names = {f'{CONTROLLER}/balance_setpoint', f'{CONTROLLER}/hip_trajectory'}
+
+    def keep(array: Any) -> None:
+        refusals.extend(s.message for s in array.status if s.name in names)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS, keep, DIAGNOSTICS_QOS)
     publisher.publish(message)
     publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=TIMEOUT))
-    print(f'sent {topic}')
+    after = reference_status(node) if before is not None else None
+    if before is None or after is None:
+        print(f'sent {topic} (no verdict: the controller\'s ~/reference_status did not answer)')
+        return
+    if after['rejected'] <= before['rejected']:
+        print(f'sent {topic}: accepted by the controller')
+        return
+    # Every entry refusal is on /diagnostics (transient local, the last 100): once all of them
+    # are in, the newest is this one.
+    expected = min(int(after['rejected']), DIAGNOSTICS_QOS.depth)
+    rclpy.spin_until_future_complete(node, _until(node, lambda: len(refusals) >= expected),
+                                     timeout_sec=TIMEOUT)
+    reason = refusals[-1] if refusals else 'see /diagnostics'
+    raise RefusedError(f'the controller refused the {topic.strip("/")}: {reason}')
 
 
 def set_parameter(node: Node, target: str, name: str, value: Any) -> None:
@@ -130,12 +178,13 @@ def set_parameter(node: Node, target: str, name: str, value: Any) -> None:
         raise GraphMissingError(f'{target} did not answer within {TIMEOUT:g} s')
     (result,) = future.result().results
     if not result.successful:
-        raise ParameterRefusedError(f'{target} refused {name} = {value!r}: {result.reason}')
+        raise RefusedError(f'{target} refused {name} = {value!r}: {result.reason}')
     print(f'{target}: {name} = {value!r}')
 
 
-class ParameterRefusedError(BalancerError):
-    """A node refused a parameter value; the message carries its reason (exit code 2)."""
+class RefusedError(BalancerError):
+    """A node refused a request (a parameter, a setpoint, a trajectory); the message carries its
+    reason (exit code 2)."""
 
 
 def parameter_value(text: str) -> Any:
