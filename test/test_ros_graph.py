@@ -308,6 +308,10 @@ def test_realtime_mode_runs_on_the_wall_clock_and_counts_late_commands(
     trace = read_trace_bag(bag)
     assert not trace.fell
     assert trace.t[-1] == pytest.approx(2.0)
+    assert 'command latency p50 ' in result.stdout  # the bringup tells, and so does the bag
+    info = subprocess.run([sys.executable, '-P', '-m', 'balancer_bringup_scripts.cli_bag',
+                           'info', str(bag)], capture_output=True, text=True, check=False)
+    assert 'commands:  latency p50 ' in info.stdout, info.stderr
     timing = read_command_timing(bag)
     assert timing.steps == len(trace)
     # every on-time command and every late one was timed (a lost one cannot be: none here)

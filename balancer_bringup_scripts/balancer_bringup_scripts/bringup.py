@@ -44,6 +44,7 @@ from balancer_bringup_scripts.cli_common import (
     watchdog,
 )
 from balancer_bringup_scripts.cli_sim import write_json
+from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.graph_params import (
     CONTROLLER,
@@ -577,6 +578,9 @@ def report(result: RunResult, scenario: Scenario, controller: str,
         metrics = compute_metrics(trace)
         print(format_table([(controller, metrics)]))
         print(command_summary(metrics, len(trace), result.link, scenario))
+        timing = read_command_timing(result.bag).describe()
+        if timing:
+            print(f'command {timing}')
         png = plot_run(trace, result.bag.parent / f'{result.bag.name}.png',
                        title=f'{scenario.name}: {controller} (ROS graph)')
         print(f'plot: {png}')

@@ -15,6 +15,7 @@ from pathlib import Path
 from balancer_bringup_scripts.bag import bag_info, export_csv, read_trace_bag, write_trace_bag
 from balancer_bringup_scripts.bag_repair import repair_bag
 from balancer_bringup_scripts.cli_common import run_handler
+from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.metrics import compute_metrics, format_table
 from balancer_plant.errors import BalancerError
 
@@ -32,8 +33,12 @@ A bag is a rosbag2 folder (metadata.yaml and an .mcap file), as `ros2 bag record
 
 
 def command_info(args: argparse.Namespace) -> int:
-    """``info``: files, size, storage, duration, start and end, the run, topics and counts."""
+    """``info``: files, size, storage, duration, start and end, the run, topics and counts, and
+    for a recorded run the command latencies the plant measured."""
     print(bag_info(Path(args.bag)))
+    timing = read_command_timing(Path(args.bag)).describe()
+    if timing:
+        print(f'commands:  {timing}')
     return 0
 
 

@@ -51,6 +51,16 @@ class CommandTiming:
                 'latency_max_ms': self.percentile_ms(100)}
 
 
+    def describe(self) -> str:
+        """One line for a person ('' for a run without latencies, such as an offline bag)."""
+        if not len(self.latency):
+            return ''
+        return (f'latency p50 {self.percentile_ms(50):.3f} ms, p99 {self.percentile_ms(99):.3f} '
+                f'ms, max {self.percentile_ms(100):.3f} ms over {len(self.latency)} commands; '
+                f'{self.missing} of {self.steps} steps without their own command '
+                f'({100 * self.late_or_missing_fraction:.2f} %), {self.late} late')
+
+
 def read_command_timing(folder: Path) -> CommandTiming:
     """The command timing of a recorded run (bags written offline have no latencies)."""
     latency: list[float] = []
