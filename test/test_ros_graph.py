@@ -173,21 +173,37 @@ def test_a_dead_controller_is_reported_by_the_plant(tmp_path: Path) -> None:
     assert len(recorded) >= 200
 
 
+def recorded_bytes(bag: Path) -> int:
+    """Bytes in the bag's MCAP file(s) so far (the writer flushes a chunk per MiB)."""
+    return sum(f.stat().st_size for f in bag.glob('*.mcap')) if bag.exists() else 0
+
+
+def open_ended_bringup(bag: Path) -> tuple[subprocess.Popen[str], list[str]]:
+    """balancer-bringup straighten --duration 0 (separate processes) recording into ``bag``,
+    once the recorder has flushed its first 1 MiB chunk of steps; the process and its four
+    children (plant, sensors, controller, reference)."""
+    bringup = subprocess.Popen(
+        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup', 'straighten',
+         '--duration', '0', '--bag', str(bag), '--quiet'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=bag.parent)
+    deadline = time.monotonic() + 60.0
+    while recorded_bytes(bag) < 2**20 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    children = subprocess.run(['pgrep', '-P', str(bringup.pid)], capture_output=True,
+                              text=True, check=False).stdout.split()
+    if len(children) != 4:
+        bringup.kill()
+        pytest.fail(f'expected 4 node processes, found {children}')
+    return bringup, children
+
+
 def test_a_killed_sensor_process_ends_the_run_with_exit_3_and_an_intact_bag(
         tmp_path: Path) -> None:
     """SIGKILL of the sensor node mid-run (separate processes): the bringup names it, exits 3,
     closes the bag (readable, every recorded step) and leaves no process behind."""
     bag = tmp_path / 'bag'
-    bringup = subprocess.Popen(
-        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup', 'straighten',
-         '--duration', '0', '--bag', str(bag), '--quiet'],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    bringup, children = open_ended_bringup(bag)
     try:
-        deadline = time.monotonic() + 60.0
-        while recorded_bytes(bag) < 2**20 and time.monotonic() < deadline:
-            time.sleep(0.05)  # until the recorder has flushed its first 1 MiB chunk of steps
-        children = subprocess.run(['pgrep', '-P', str(bringup.pid)], capture_output=True,
-                                  text=True, check=False).stdout.split()
         sensors = [pid for pid in children
                    if 'sensor_node' in Path(f'/proc/{pid}/cmdline').read_text(errors='replace')]
         assert len(sensors) == 1
@@ -243,21 +259,8 @@ def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
     file left, a readable bag."""
     before = shm_files()
     bag = tmp_path / 'bag'
-    bringup = subprocess.Popen(
-        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup', 'straighten',
-         '--duration', '0', '--bag', str(bag), '--quiet'],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    bringup, children = open_ended_bringup(bag)
     try:
-        assert bringup.stdout is not None
-        deadline = time.monotonic() + 60.0
-        for line in bringup.stdout:  # the plant says when it starts stepping
-            if 'starting' in line or time.monotonic() > deadline:
-                break
-        children = subprocess.run(['pgrep', '-P', str(bringup.pid)], capture_output=True,
-                                  text=True, check=False).stdout.split()
-        assert len(children) == 4  # plant, sensors, controller, reference
-        while recorded_bytes(bag) < 2**20 and time.monotonic() < deadline:
-            time.sleep(0.05)  # until the recorder has flushed its first 1 MiB chunk of steps
         bringup.send_signal(stop)
         output, _ = bringup.communicate(timeout=60)
     finally:
@@ -270,11 +273,6 @@ def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
     trace = read_trace_bag(bag)
     assert len(trace) > 0
     assert not trace.fell
-
-
-def recorded_bytes(bag: Path) -> int:
-    """Bytes in the bag's MCAP file(s) so far (the writer flushes a chunk per MiB)."""
-    return sum(f.stat().st_size for f in bag.glob('*.mcap')) if bag.exists() else 0
 
 
 FALLING = ('duration: 3\ninitial_state: {q1: 60 deg, q2: 0}\ncontroller: {params: {pole: 2}}\n'
