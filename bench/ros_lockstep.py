@@ -43,9 +43,8 @@ def graph_case(duration: float, *, single_process: bool, record: bool) -> dict[s
         result = run_graph(scenario, graph_params(scenario),
                            Path(work) / 'bag' if record else None, single_process=single_process)
         total = time.perf_counter() - start
-    simulated = (result.steps - 1) * scenario.control_period
     return {'steps': result.steps, 'fault': result.fault, 'stepping_s': result.stepping_s,
-            'total_s': total, 'rtf': simulated / result.stepping_s if result.stepping_s else 0.0,
+            'total_s': total, 'rtf': result.real_time_factor(scenario.control_period),
             'us_per_step': 1e6 * result.stepping_s / max(result.steps, 1)}
 
 

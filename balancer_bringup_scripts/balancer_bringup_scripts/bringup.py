@@ -117,6 +117,12 @@ class RunResult:
     link: dict[str, int] | None = None
     """The relay's counts (sent, dropped, delivered, pending) when a link was in the graph."""
 
+    def real_time_factor(self, period: float) -> float:
+        """Simulated seconds per wall second of the stepping (0 if nothing was stepped)."""
+        if self.stepping_s <= 0 or not self.steps:
+            return 0.0
+        return (self.steps - 1) * period / self.stepping_s
+
 
 class Children:
     """The node processes: started with sys.executable -m, stopped with bounded signals."""
@@ -367,8 +373,7 @@ class Graph:
         if self.recorder.writer is None:
             return
         counts = self.recorder.counts
-        status = self.recorder.last_status
-        rows = 0 if status is None else int(status.step) + (0 if status.fallen else 1)
+        rows = self.recorder.steps
         topics = STEP_TOPICS if self.params[PLANT]['mode'] == 'lockstep' else PLANT_TOPICS
 
         def complete() -> bool:
@@ -402,19 +407,24 @@ class Graph:
         return folder
 
 
+def run_description(scenario: Scenario, recorder: Recorder, controller: str,
+                    link: dict[str, int] | None = None) -> Trace:
+    """The run's description as a trace without rows: scenario, controller, windows, the fall."""
+    fall = recorder.fall
+    counts = {} if link is None else {'link': link_summary(link)}
+    return Trace.allocate(0, scenario=scenario.name, controller=controller,
+                          step=step_window(scenario), tracking_window=scenario.tracking_window,
+                          link_lengths=(scenario.robot.l1, scenario.robot.l2),
+                          fall_time=None if fall is None else float(fall.sim_time),
+                          fall_reason='' if fall is None else str(fall.fall_reason),
+                          extra={'imperfections': scenario.imperfections.describe(),
+                                 'source': 'balancer-bringup', **counts})
+
+
 def describe(scenario: Scenario, recorder: Recorder, controller: str,
              link: dict[str, int] | None = None) -> str:
     """The /run_info JSON of the run, as bag.run_info_json writes it for offline traces."""
-    fall = recorder.fall
-    counts = {} if link is None else {'link': link_summary(link)}
-    trace = Trace.allocate(0, scenario=scenario.name, controller=controller,
-                           step=step_window(scenario), tracking_window=scenario.tracking_window,
-                           link_lengths=(scenario.robot.l1, scenario.robot.l2),
-                           fall_time=None if fall is None else float(fall.sim_time),
-                           fall_reason='' if fall is None else str(fall.fall_reason),
-                           extra={'imperfections': scenario.imperfections.describe(),
-                                  'source': 'balancer-bringup', **counts})
-    return run_info_json(trace)
+    return run_info_json(run_description(scenario, recorder, controller, link))
 
 
 def link_summary(counts: dict[str, int]) -> str:
@@ -457,15 +467,11 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path | None, *,
                                  link))
             signal.signal(signal.SIGINT, signal.default_int_handler)
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    status = graph.recorder.last_status
-    steps = 0 if status is None else int(status.step) + (0 if status.fallen or status.fault
-                                                         else 1)
+    steps = graph.recorder.steps
     if bag is None:
-        fall = graph.recorder.fall
-        trace = Trace.allocate(0, scenario=scenario.name,
-                               fall_time=None if fall is None else float(fall.sim_time),
-                               fall_reason='' if fall is None else str(fall.fall_reason))
-        return RunResult(None, trace, fault, steps, stepping, link)
+        description = run_description(scenario, graph.recorder,
+                                      str(params[CONTROLLER]['controller']), link)
+        return RunResult(None, description, fault, steps, stepping, link)
     return RunResult(bag, read_trace_bag(bag), fault, steps, stepping, link)
 
 
@@ -571,9 +577,8 @@ def report(result: RunResult, scenario: Scenario, controller: str,
     else:
         print(f'bag: {result.bag} ({len(trace)} steps)')
     if result.stepping_s > 0 and result.steps:
-        simulated = (result.steps - 1) * scenario.control_period
         print(f'stepped in {result.stepping_s:.2f} s wall '
-              f'({simulated / result.stepping_s:.2f}x real time)')
+              f'({result.real_time_factor(scenario.control_period):.2f}x real time)')
     if len(trace) and result.bag is not None:
         metrics = compute_metrics(trace)
         print(format_table([(controller, metrics)]))

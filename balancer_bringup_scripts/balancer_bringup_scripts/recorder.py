@@ -121,6 +121,15 @@ class Recorder(Node):
         status = self.last_status
         return status if status is not None and status.fallen else None
 
+    @property
+    def steps(self) -> int:
+        """Steps the plant integrated, by its last /plant_status: a fall or fault report names
+        the step that was not integrated, any other status the step that was."""
+        status = self.last_status
+        if status is None:
+            return 0
+        return int(status.step) + (0 if status.fallen or status.fault else 1)
+
     def _writer_for(self, topic: str) -> Any:
         connection = self.connections[topic]
         assert self.writer is not None
