@@ -2,7 +2,8 @@
 
 Lives in the bringup process (a separate recorder process costs throughput on 2 cores). A
 per-step message's log time is its own stamp (the sim time it belongs to), read from the CDR
-bytes without deserialising; markers, setpoints and trajectories take the latest step's. Only
+bytes without deserialising; markers, setpoints, trajectories and /diagnostics (whose stamps
+are not the step's) take the latest step's. Only
 the last /plant_status is deserialised, when the bringup asks for it: nothing per message but a
 copy into the bag.
 """
@@ -104,6 +105,7 @@ class Recorder(Node):
                                      raw=True)
 
     def _follow_status(self, raw: bytes) -> None:
+        """Keep the latest /plant_status (raw: deserialised only when asked) and count it."""
         self._status_raw = raw
         self.counts[PLANT_STATUS] += 1
 
@@ -144,8 +146,7 @@ class Recorder(Node):
             def record(raw: bytes) -> None:
                 self.sim_ns = cdr_stamp_ns(raw)
                 write(connection, self.sim_ns, raw)
-                self._status_raw = raw
-                counts[topic] += 1
+                self._follow_status(raw)
         else:
             def record(raw: bytes) -> None:
                 self.sim_ns = cdr_stamp_ns(raw)
