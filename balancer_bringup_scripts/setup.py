@@ -21,8 +21,8 @@ setup(
     entry_points={'console_scripts': [
         'balancer-sim = balancer_bringup_scripts.cli_sim:main',
         'balancer-bag = balancer_bringup_scripts.cli_bag:main',
-        'balancer-bringup = balancer_bringup_scripts.bringup:main',
-        'balancer-cmd = balancer_bringup_scripts.cli_cmd:main',
-        'reference_node = balancer_bringup_scripts.reference_node:main',
+        'balancer-bringup = balancer_bringup_scripts.ros.bringup:main',
+        'balancer-cmd = balancer_bringup_scripts.ros.cli_cmd:main',
+        'reference_node = balancer_bringup_scripts.ros.reference_node:main',
     ]},
 )

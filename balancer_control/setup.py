@@ -23,9 +23,9 @@ setup(
     license='Apache-2.0',
     python_requires='>=3.10',
     entry_points={'console_scripts': [
-        'sensor_node = balancer_control.sensor_node:main',
-        'controller_node = balancer_control.controller_node:main',
-        *(f'{name}_controller = balancer_control.controller_node:presets.{name}'
+        'sensor_node = balancer_control.ros.sensor_node:main',
+        'controller_node = balancer_control.ros.controller_node:main',
+        *(f'{name}_controller = balancer_control.ros.controller_node:presets.{name}'
           for name in CONTROLLER_NAMES),
     ]},
 )

@@ -18,7 +18,7 @@ setup(
     license='Apache-2.0',
     python_requires='>=3.10',
     entry_points={'console_scripts': [
-        'plant_node = balancer_plant.plant_node:main',
-        'link_node = balancer_plant.link_node:main',
+        'plant_node = balancer_plant.ros.plant_node:main',
+        'link_node = balancer_plant.ros.link_node:main',
     ]},
 )

@@ -26,7 +26,9 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from balancer_plant.node_support import STREAM_QOS, joint_state, run_node
+from balancer_plant.ros.conversions import joint_state
+from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.spin import run_node
 
 MEMBERS = 3
 """Hops per lap: plant -> sensor -> controller -> plant."""

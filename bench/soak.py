@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Any
 
 from balancer_bringup_scripts.bag import open_bag
-from balancer_bringup_scripts.bringup import STEP_TOPICS, run_graph
 from balancer_bringup_scripts.graph_params import graph_params
+from balancer_bringup_scripts.ros.bringup import STEP_TOPICS, run_graph
 from balancer_bringup_scripts.scenario import load_scenario
 
 

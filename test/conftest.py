@@ -62,7 +62,7 @@ def nodes(ros_context: Any) -> Iterator[Callable[..., Any]]:
 def run_bringup() -> Callable[..., subprocess.CompletedProcess[str]]:
     """``run(*args, cwd=PATH)``: balancer-bringup in a process of its own, as a user runs it."""
     def run(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup',
+        return subprocess.run([sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup',
                                *args, '--quiet'], capture_output=True, text=True, cwd=cwd,
                               timeout=180, check=False)
     return run

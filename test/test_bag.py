@@ -36,7 +36,8 @@ from balancer_bringup_scripts.bag_types import (
 from balancer_bringup_scripts.metrics import compute_metrics
 from balancer_bringup_scripts.scenario import load_scenario
 from balancer_bringup_scripts.sim import simulate
-from balancer_bringup_scripts.topics import (
+from balancer_bringup_scripts.trace import SERIES, StepWindow, Trace
+from balancer_plant.topics import (
     CONTROLLER_STATE,
     HIP_COMMAND,
     JOINT_NAMES,
@@ -45,7 +46,6 @@ from balancer_bringup_scripts.topics import (
     RUN_INFO,
     TOPIC_TYPES,
 )
-from balancer_bringup_scripts.trace import SERIES, StepWindow, Trace
 
 CLI = Path(sys.executable).parent / 'balancer-bag'
 ROW_TOPICS = [topic for topic in TOPIC_TYPES if topic != RUN_INFO]

@@ -33,29 +33,24 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from balancer_bringup_scripts.bag import bag_info, read_rejections
 from balancer_bringup_scripts.bag_types import balancer_typestore
-from balancer_bringup_scripts.reference_node import ReferenceNode
-from balancer_bringup_scripts.topics import DIAGNOSTICS, GRAPH_TOPIC_TYPES
+from balancer_bringup_scripts.ros.reference_node import ReferenceNode
 from balancer_control.analysis import closed_loop_poles
 from balancer_control.balance_range import check_entry, check_target, entry_targets
-from balancer_control.controller_node import ControllerNode
 from balancer_control.controllers.angular_momentum import AngularMomentumController
 from balancer_control.controllers.base import Controller, Reference
 from balancer_control.controllers.grizzle import ControllerSingularityError
 from balancer_control.reference_schedule import check_setpoint, check_trajectory
 from balancer_control.registry import CONTROLLERS, make_controller
-from balancer_control.sensor_node import SensorNode
+from balancer_control.ros.controller_node import ControllerNode
+from balancer_control.ros.sensor_node import SensorNode
 from balancer_msgs.msg import BalanceSetpoint, HipCommand, PlantStatus
 from balancer_plant.errors import TargetError
 from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
-from balancer_plant.node_support import (
-    DIAGNOSTICS_QOS,
-    SCHEDULE_QOS,
-    STREAM_QOS,
-    joint_state,
-    stamp,
-)
 from balancer_plant.param_tree import flatten
-from balancer_plant.plant_node import PlantNode, main
+from balancer_plant.ros.conversions import joint_state, stamp
+from balancer_plant.ros.plant_node import PlantNode, main
+from balancer_plant.ros.qos import DIAGNOSTICS_QOS, SCHEDULE_QOS, STREAM_QOS
+from balancer_plant.topics import DIAGNOSTICS, GRAPH_TOPIC_TYPES
 
 ros = pytest.mark.ros
 TIMEOUT = 30.0
@@ -621,7 +616,7 @@ def test_balancer_cmd_reports_the_controllers_verdict(probe: Probe) -> None:
     """A setpoint balancer-cmd itself accepts but the active law cannot balance: the command
     says the controller refused it, with the controller's reason, and exits 2."""
     controller(probe, controller='angular_momentum_2012')
-    cmd = (sys.executable, '-P', '-m', 'balancer_bringup_scripts.cli_cmd', 'setpoint')
+    cmd = (sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.cli_cmd', 'setpoint')
     refused = probe.run(*cmd, '2.5')
     assert refused.returncode == 2, refused.stderr
     assert 'the controller refused the balance_setpoint: ' in refused.stderr

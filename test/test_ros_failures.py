@@ -19,12 +19,12 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from balancer_bringup_scripts.bag import read_trace_bag, write_trace_bag
-from balancer_bringup_scripts.bringup import Graph, RunResult, describe, main, report, run_graph
 from balancer_bringup_scripts.graph_params import PLANT, graph_params
+from balancer_bringup_scripts.ros.bringup import Graph, RunResult, describe, main, report, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import Trace
-from balancer_control.controller_node import ControllerNode
+from balancer_control.ros.controller_node import ControllerNode
 from balancer_plant.link_faults import LinkParameters
 from balancer_plant.watchdog import COMMAND_WATCHDOG, watchdog_steps
 

@@ -22,15 +22,15 @@ from mcap_ros2.decoder import DecoderFactory
 from rclpy.parameter import Parameter
 
 from balancer_bringup_scripts.bag import read_trace_bag
-from balancer_bringup_scripts.bringup import Graph, describe, run_graph
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import PLANT, graph_params, params_yaml
 from balancer_bringup_scripts.metrics import compute_metrics
+from balancer_bringup_scripts.ros.bringup import Graph, describe, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import SERIES, Trace
-from balancer_control.controller_node import ControllerNode
-from balancer_plant.plant_node import PlantNode
+from balancer_control.ros.controller_node import ControllerNode
+from balancer_plant.ros.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros
 TOLERANCE = 1e-9
@@ -183,7 +183,7 @@ def open_ended_bringup(bag: Path) -> tuple[subprocess.Popen[str], list[str]]:
     once the recorder has flushed its first 1 MiB chunk of steps; the process and its four
     children (plant, sensors, controller, reference)."""
     bringup = subprocess.Popen(
-        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.bringup', 'straighten',
+        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', 'straighten',
          '--duration', '0', '--bag', str(bag), '--quiet'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=bag.parent)
     deadline = time.monotonic() + 60.0
@@ -220,7 +220,7 @@ def test_a_killed_sensor_process_ends_the_run_with_exit_3_and_an_intact_bag(
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, '-P', '-m', 'balancer_bringup_scripts.cli_cmd',
+    return subprocess.run([sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.cli_cmd',
                            *args], capture_output=True, text=True, timeout=60, check=False)
 
 

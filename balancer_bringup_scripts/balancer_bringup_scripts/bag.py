@@ -1,6 +1,6 @@
 """rosbag2 (MCAP) bags of a run: a Trace written as the ROS graph's topics, and read back.
 
-A bag written here has the topics of :mod:`balancer_bringup_scripts.topics`, one message per trace
+A bag written here has the topics of :mod:`balancer_plant.topics`, one message per trace
 row on each, header stamps and log times at the row's sim time, and the run's description as JSON
 (``custom_data`` of metadata.yaml and one /run_info message). A bag recorded from the running nodes
 has the same topics, so :func:`read_trace_bag` turns either into a Trace for metrics and plots,
@@ -37,7 +37,9 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys.store import Typestore
 
 from balancer_bringup_scripts.bag_types import balancer_typestore
-from balancer_bringup_scripts.topics import (
+from balancer_bringup_scripts.trace import SERIES, FloatArray, StepWindow, Trace
+from balancer_plant.errors import BalancerError
+from balancer_plant.topics import (
     BALANCE_SETPOINT,
     CLOCK,
     CONTROLLER_STATE,
@@ -51,8 +53,6 @@ from balancer_bringup_scripts.topics import (
     RUN_INFO,
     TOPIC_TYPES,
 )
-from balancer_bringup_scripts.trace import SERIES, FloatArray, StepWindow, Trace
-from balancer_plant.errors import BalancerError
 
 RUN_INFO_KEY = 'balancer_run_info'
 """Key of the run's JSON description in metadata.yaml's custom_data."""
@@ -355,7 +355,7 @@ class Rejection:
     """An input a node refused, from /diagnostics (a status at level ERROR), or a streak of them.
 
     The nodes report a streak of identical per-step refusals only now and then, each with its
-    ``count`` so far (balancer_plant.node_support.Rejections); a streak is one Rejection here.
+    ``count`` so far (balancer_plant.ros.Rejections); a streak is one Rejection here.
     """
 
     time: float

@@ -26,7 +26,7 @@ from rosbags.typesys.store import Typestore
 
 from balancer_bringup_scripts.bag import RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag_types import balancer_typestore
-from balancer_bringup_scripts.topics import RUN_INFO, TOPIC_TYPES
+from balancer_plant.topics import RUN_INFO, TOPIC_TYPES
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """``balancer-bag``: inspect rosbag2 bags of balancer runs, measure and plot them, export CSV.
 
 Works on bags written from an offline run (``balancer-bag write``) and on bags recorded from the
-ROS graph alike: both have the topics of :mod:`balancer_bringup_scripts.topics`.
+ROS graph alike: both have the topics of :mod:`balancer_plant.topics`.
 """
 
 from __future__ import annotations

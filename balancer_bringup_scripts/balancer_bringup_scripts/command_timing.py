@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from balancer_bringup_scripts.bag import BagError, open_bag
-from balancer_bringup_scripts.topics import PLANT_STATUS
+from balancer_plant.topics import PLANT_STATUS
 
 
 @dataclass(frozen=True)

@@ -18,9 +18,8 @@ from dataclasses import dataclass
 
 from balancer_control.controllers.base import Reference
 from balancer_plant.errors import BalancerError
+from balancer_plant.topics import HIP_JOINT
 
-HIP_JOINT = 'hip'
-"""The one joint a hip trajectory may name (sensor_msgs/JointState name of q2)."""
 MAX_ANGLE = math.pi
 """Largest |q2d| accepted (rad): link 2 folded back onto link 1 is the mechanical limit."""
 MAX_VELOCITY = 50.0

@@ -1,10 +1,11 @@
 """Faults of the controller -> plant link: a fixed delay and a seeded Bernoulli loss (issue 6).
 
 One model for both worlds, both on the sim clock. On the ROS graph the relay node
-(:mod:`balancer_plant.link_node`) passes every /hip_command through a :class:`LinkFaults`, sent at
-its stamp (the sample instant it answers) and released by the plant's /clock; the offline
-simulator passes every period's command through the same class (:class:`CommandLink`), with the
-real-time plant node's late and missing counts and its command watchdog. Pure Python, no rclpy.
+(:mod:`balancer_plant.ros.link_node`) passes every /hip_command through a :class:`LinkFaults`,
+sent at its stamp (the sample instant it answers) and released by the plant's /clock; the
+offline simulator passes every period's command through the same class (:class:`CommandLink`),
+with the real-time plant node's late and missing counts and its command watchdog. Pure Python,
+no rclpy.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """A parameter's description: name, default, unit, meaning, range; and the one check of a value.
 
-Pure (no rclpy): the nodes' parameter tables (:mod:`balancer_plant.node_support` makes the ROS
+Pure (no rclpy): the nodes' parameter tables (:mod:`balancer_plant.ros` makes the ROS
 descriptor of each) and the controllers' tunables (``Controller.parameters``) are all ``Param``s,
 so a range, a unit and a refusal read the same wherever a parameter is set.
 """

@@ -23,7 +23,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag_types import balancer_typestore
-from balancer_bringup_scripts.topics import (
+from balancer_plant.ros.qos import SCHEDULE_QOS
+from balancer_plant.topics import (
     BALANCE_SETPOINT,
     DIAGNOSTICS,
     GRAPH_TOPIC_TYPES,
@@ -32,7 +33,6 @@ from balancer_bringup_scripts.topics import (
     ROBOT_MARKERS,
     RUN_INFO,
 )
-from balancer_plant.node_support import SCHEDULE_QOS
 
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20_000,
                         reliability=ReliabilityPolicy.RELIABLE,

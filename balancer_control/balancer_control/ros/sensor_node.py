@@ -20,17 +20,19 @@ from balancer_control.observer import PAPER_RHO, check_observer_gain
 from balancer_control.sensor_stage import SensorStage
 from balancer_plant.encoders import HIP_MOTOR_ENCODER, PASSIVE_JOINT_ENCODER, Encoder
 from balancer_plant.errors import BalancerError
-from balancer_plant.node_support import (
-    STREAM_QOS,
-    ParameterTable,
-    Rejections,
-    joint_state,
-    read_joint_state,
-    run_node,
-)
 from balancer_plant.parameters import Param, Value
+from balancer_plant.ros.conversions import joint_state, read_joint_state
+from balancer_plant.ros.diagnostics import Rejections
+from balancer_plant.ros.parameters import ParameterTable
+from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.spin import run_node
+from balancer_plant.topics import (
+    JOINT_NAMES,
+    JOINT_STATES,
+    JOINT_STATES_ESTIMATED,
+    JOINT_STATES_MEASURED,
+)
 
-JOINT_NAMES = ('foot', 'hip')
 JOINTS = {'q1': PASSIVE_JOINT_ENCODER, 'q2': HIP_MOTOR_ENCODER}
 
 
@@ -84,12 +86,12 @@ class SensorNode(Node):
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
         self.stage = build_sensors(self.table.values)
-        self.measured_pub = (self.create_publisher(JointStateMsg, '/joint_states/measured',
+        self.measured_pub = (self.create_publisher(JointStateMsg, JOINT_STATES_MEASURED,
                                                    STREAM_QOS)
                              if self.table['publish_measured'] else None)
-        self.estimated_pub = self.create_publisher(JointStateMsg, '/joint_states/estimated',
+        self.estimated_pub = self.create_publisher(JointStateMsg, JOINT_STATES_ESTIMATED,
                                                    STREAM_QOS)
-        self.create_subscription(JointStateMsg, '/joint_states', self._on_state, STREAM_QOS)
+        self.create_subscription(JointStateMsg, JOINT_STATES, self._on_state, STREAM_QOS)
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:

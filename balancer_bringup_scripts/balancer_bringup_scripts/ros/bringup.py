@@ -62,11 +62,15 @@ from balancer_bringup_scripts.graph_params import (
 )
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
 from balancer_bringup_scripts.plots import plot_run
-from balancer_bringup_scripts.recorder import Recorder
 from balancer_bringup_scripts.reference_plan import profile_entries
+from balancer_bringup_scripts.ros.recorder import Recorder
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import step_window
-from balancer_bringup_scripts.topics import (
+from balancer_bringup_scripts.trace import Trace
+from balancer_control.reference_schedule import Setpoint
+from balancer_plant.errors import BalancerError
+from balancer_plant.ros.link_node import LINK_INPUT
+from balancer_plant.topics import (
     CONTROLLER_STATE,
     DIAGNOSTICS,
     HIP_COMMAND,
@@ -75,14 +79,11 @@ from balancer_bringup_scripts.topics import (
     JOINT_STATES_REFERENCE,
     PLANT_STATUS,
 )
-from balancer_bringup_scripts.trace import Trace
-from balancer_control.reference_schedule import Setpoint
-from balancer_plant.errors import BalancerError
-from balancer_plant.link_node import LINK_INPUT
 
-MODULES = {PLANT: 'balancer_plant.plant_node', SENSORS: 'balancer_control.sensor_node',
-           CONTROLLER: 'balancer_control.controller_node',
-           REFERENCE: 'balancer_bringup_scripts.reference_node', LINK: 'balancer_plant.link_node'}
+MODULES = {PLANT: 'balancer_plant.ros.plant_node', SENSORS: 'balancer_control.ros.sensor_node',
+           CONTROLLER: 'balancer_control.ros.controller_node',
+           REFERENCE: 'balancer_bringup_scripts.ros.reference_node',
+           LINK: 'balancer_plant.ros.link_node'}
 """The module each node runs from (``python -m``), by node name."""
 STEP_TOPICS = (JOINT_STATES, JOINT_STATES_ESTIMATED, JOINT_STATES_REFERENCE, CONTROLLER_STATE,
                HIP_COMMAND, PLANT_STATUS)
@@ -238,11 +239,11 @@ class Graph:
     def start_nodes(self) -> None:
         """Start the four nodes (processes, or node objects in this executor)."""
         if self.single_process:
-            from balancer_bringup_scripts.reference_node import ReferenceNode  # noqa: PLC0415
-            from balancer_control.controller_node import ControllerNode  # noqa: PLC0415
-            from balancer_control.sensor_node import SensorNode  # noqa: PLC0415
-            from balancer_plant.link_node import LinkNode  # noqa: PLC0415
-            from balancer_plant.plant_node import PlantNode  # noqa: PLC0415
+            from balancer_bringup_scripts.ros.reference_node import ReferenceNode  # noqa: PLC0415
+            from balancer_control.ros.controller_node import ControllerNode  # noqa: PLC0415
+            from balancer_control.ros.sensor_node import SensorNode  # noqa: PLC0415
+            from balancer_plant.ros.link_node import LinkNode  # noqa: PLC0415
+            from balancer_plant.ros.plant_node import PlantNode  # noqa: PLC0415
             args = ['--ros-args', '--params-file', str(self.params_file)]
             classes: list[Any] = [PlantNode, SensorNode, ControllerNode, ReferenceNode]
             for cls in classes + ([LinkNode] if self.linked else []):

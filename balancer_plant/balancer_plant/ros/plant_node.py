@@ -34,18 +34,24 @@ from balancer_plant.fall import fall_reason
 from balancer_plant.latency import CommandLatency
 from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
 from balancer_plant.motor import ActuatorParameters
-from balancer_plant.node_support import (
-    STREAM_QOS,
-    ParameterTable,
-    Rejections,
-    joint_state,
-    run_node,
-    stamp,
-    stamp_to_ns,
-)
 from balancer_plant.param_tree import UNITS, flatten, rebuild
 from balancer_plant.parameters import Param, Value
 from balancer_plant.plant_stage import DrivenPlant, PeriodRecord, PlantStage, TorqueSource
+from balancer_plant.ros.conversions import joint_state, stamp, stamp_to_ns
+from balancer_plant.ros.diagnostics import Rejections
+from balancer_plant.ros.parameters import ParameterTable
+from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.spin import run_node
+from balancer_plant.topics import (
+    CLOCK,
+    HIP_COMMAND,
+    HIP_JOINT,
+    JOINT_NAMES,
+    JOINT_STATES,
+    JOINT_STATES_REFERENCE,
+    PLANT_STATUS,
+    ROBOT_MARKERS,
+)
 from balancer_plant.watchdog import (
     COMMAND_WATCHDOG,
     MAX_WATCHDOG,
@@ -53,8 +59,6 @@ from balancer_plant.watchdog import (
     watchdog_steps,
 )
 
-JOINT_NAMES = ('foot', 'hip')
-"""sensor_msgs/JointState names of q1 and q2 (as balancer_bringup_scripts.topics.JOINT_NAMES)."""
 _UPRIGHT_Q1 = RobotModel(TABLE1_SIMULATOR).balanced_q1(0.0)
 _NO_PERIOD = PeriodRecord(hip_torque=0.0)
 """The status fields of a message that reports no step (a fall or a fault)."""
@@ -128,12 +132,12 @@ class PlantNode(Node):
         """Hip torque applied over the last step (N m): the effort of /joint_states."""
         self.waiting_since = time.monotonic()
         self.latency = CommandLatency()
-        self.clock_pub = self.create_publisher(Clock, '/clock', STREAM_QOS)
-        self.joint_pub = self.create_publisher(JointStateMsg, '/joint_states', STREAM_QOS)
-        self.status_pub = self.create_publisher(PlantStatus, '/plant_status', STREAM_QOS)
-        self.marker_pub = self.create_publisher(MarkerArray, '/robot_markers', 10)
-        self.create_subscription(HipCommand, '/hip_command', self._on_command, STREAM_QOS)
-        self.create_subscription(JointStateMsg, '/joint_states/reference', self._on_reference,
+        self.clock_pub = self.create_publisher(Clock, CLOCK, STREAM_QOS)
+        self.joint_pub = self.create_publisher(JointStateMsg, JOINT_STATES, STREAM_QOS)
+        self.status_pub = self.create_publisher(PlantStatus, PLANT_STATUS, STREAM_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, ROBOT_MARKERS, 10)
+        self.create_subscription(HipCommand, HIP_COMMAND, self._on_command, STREAM_QOS)
+        self.create_subscription(JointStateMsg, JOINT_STATES_REFERENCE, self._on_reference,
                                  STREAM_QOS)
         self.create_service(Trigger, '~/start', self._on_start)
         self._hold = self.stage.plant.hold_command()
@@ -204,7 +208,7 @@ class PlantNode(Node):
 
     def _on_reference(self, message: JointStateMsg) -> None:
         names = list(message.name)
-        index = names.index('hip') if 'hip' in names else -1
+        index = names.index(HIP_JOINT) if HIP_JOINT in names else -1
         if 0 <= index < len(message.position) and math.isfinite(message.position[index]):
             self.reference_ns = stamp_to_ns(message.header.stamp)
             q2 = float(message.position[index])
@@ -312,11 +316,11 @@ class PlantNode(Node):
             return
         t, _ = self._t(self.k)
         if self.command is None or self.command.step != self.k:
-            missing = '/hip_command'
+            missing = HIP_COMMAND
             hint = (f'{self.count_publishers("/hip_command")} publisher(s) of /hip_command, '
                     f'{self.count_subscribers("/joint_states")} subscriber(s) of /joint_states')
         else:
-            missing = '/joint_states/reference'
+            missing = JOINT_STATES_REFERENCE
             hint = f'{self.count_publishers(missing)} publisher(s) of {missing}'
         self._fault(f'no {missing} for step {self.k} (t = {t:.3f} s) within {timeout:g} s: '
                     f'{hint}; is the controller (or sensor) node running?', rejected_input='')

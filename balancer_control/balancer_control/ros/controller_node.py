@@ -4,12 +4,13 @@ One node class hosts the whole controller registry: the parameter ``controller``
 (swappable while running) and every registered law's gains are parameters ``<name>.<gain>``.
 ``presets.<name>`` are the console scripts (``lqr_controller``, ...) that preset ``controller``.
 
-Bad input is refused, logged and published on /diagnostics (``node_support.Rejections``) while
-the node keeps its previous valid state: a setpoint or trajectory that is malformed or has a
-target outside the active law's balance range (:mod:`balancer_control.balance_range`) on
-arrival, leaving the schedule as it was; a scheduled reference the law cannot take when it
-becomes due (the law or its gains changed since it arrived), keeping the previous target; a
-parameter set, keeping the old values; a malformed estimate, answered with no command.
+Bad input is refused, logged and published on /diagnostics
+(``balancer_plant.ros.diagnostics.Rejections``) while the node keeps its previous valid state: a
+setpoint or trajectory that is malformed or has a target outside the active law's balance range
+(:mod:`balancer_control.balance_range`) on arrival, leaving the schedule as it was; a scheduled
+reference the law cannot take when it becomes due (the law or its gains changed since it
+arrived), keeping the previous target; a parameter set, keeping the old values; a malformed
+estimate, answered with no command.
 """
 
 from __future__ import annotations
@@ -30,26 +31,28 @@ from balancer_control.actuator_path import ActuatorPath
 from balancer_control.balance_range import check_entry
 from balancer_control.control_stage import ControlStage
 from balancer_control.controllers.base import Controller, ParameterSpec, Reference
-from balancer_control.reference_messages import setpoint_entry, trajectory_entry
 from balancer_control.reference_schedule import Entry, ReferenceSchedule
 from balancer_control.registry import CONTROLLERS, make_controller
+from balancer_control.ros.reference_messages import setpoint_entry, trajectory_entry
 from balancer_msgs.msg import BalanceSetpoint, ControllerState, HipCommand
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
-from balancer_plant.node_support import (
-    SCHEDULE_QOS,
-    STREAM_QOS,
-    ParameterTable,
-    Rejections,
-    joint_state,
-    read_joint_state,
-    run_node,
-    stamp_to_ns,
-)
 from balancer_plant.param_tree import UNITS, flatten, rebuild
 from balancer_plant.parameters import Param, Value
-
-JOINT_NAMES = ('foot', 'hip')
+from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
+from balancer_plant.ros.diagnostics import Rejections
+from balancer_plant.ros.parameters import ParameterTable
+from balancer_plant.ros.qos import SCHEDULE_QOS, STREAM_QOS
+from balancer_plant.ros.spin import run_node
+from balancer_plant.topics import (
+    BALANCE_SETPOINT,
+    CONTROLLER_STATE,
+    HIP_COMMAND,
+    HIP_TRAJECTORY,
+    JOINT_NAMES,
+    JOINT_STATES_ESTIMATED,
+    JOINT_STATES_REFERENCE,
+)
 
 
 def gain_param(controller: str, spec: ParameterSpec) -> Param:
@@ -98,15 +101,15 @@ class ControllerNode(Node):
         self.mode = HipCommand.MODE_VELOCITY if path is not None else HipCommand.MODE_TORQUE
         self.q1_target = math.nan
         self._warned: set[str] = set()
-        self.command_pub = self.create_publisher(HipCommand, '/hip_command', STREAM_QOS)
-        self.state_pub = self.create_publisher(ControllerState, '/controller_state', STREAM_QOS)
-        self.reference_pub = self.create_publisher(JointStateMsg, '/joint_states/reference',
+        self.command_pub = self.create_publisher(HipCommand, HIP_COMMAND, STREAM_QOS)
+        self.state_pub = self.create_publisher(ControllerState, CONTROLLER_STATE, STREAM_QOS)
+        self.reference_pub = self.create_publisher(JointStateMsg, JOINT_STATES_REFERENCE,
                                                    STREAM_QOS)
-        self.create_subscription(JointStateMsg, '/joint_states/estimated', self._on_estimate,
+        self.create_subscription(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
                                  STREAM_QOS)
-        self.create_subscription(BalanceSetpoint, '/balance_setpoint', self._on_setpoint,
+        self.create_subscription(BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint,
                                  SCHEDULE_QOS)
-        self.create_subscription(JointTrajectory, '/hip_trajectory', self._on_trajectory,
+        self.create_subscription(JointTrajectory, HIP_TRAJECTORY, self._on_trajectory,
                                  SCHEDULE_QOS)
         self.create_service(Trigger, '~/reference_status', self._on_status)
 

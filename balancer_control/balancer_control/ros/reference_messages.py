@@ -8,7 +8,6 @@ from builtin_interfaces.msg import Duration
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from balancer_control.reference_schedule import (
-    HIP_JOINT,
     Entry,
     Setpoint,
     Trajectory,
@@ -18,7 +17,8 @@ from balancer_control.reference_schedule import (
     seconds_to_ns,
 )
 from balancer_msgs.msg import BalanceSetpoint
-from balancer_plant.node_support import stamp, stamp_to_ns
+from balancer_plant.ros.conversions import stamp, stamp_to_ns
+from balancer_plant.topics import HIP_JOINT
 
 
 def entry_message(entry: Entry) -> BalanceSetpoint | JointTrajectory:

@@ -24,14 +24,13 @@ from std_srvs.srv import Trigger
 
 from balancer_msgs.msg import HipCommand
 from balancer_plant.link_faults import MAX_DELAY, LinkFaults, LinkParameters
-from balancer_plant.node_support import (
-    STREAM_QOS,
-    ParameterTable,
-    Rejections,
-    run_node,
-    stamp_to_ns,
-)
 from balancer_plant.parameters import Param
+from balancer_plant.ros.conversions import stamp_to_ns
+from balancer_plant.ros.diagnostics import Rejections
+from balancer_plant.ros.parameters import ParameterTable
+from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.spin import run_node
+from balancer_plant.topics import CLOCK, HIP_COMMAND
 
 LINK_INPUT = '/link/hip_command'
 """Where the relay listens: the controller's /hip_command remapped here."""
@@ -58,10 +57,10 @@ class LinkNode(Node):
             delay=float(p['delay']), loss=float(p['loss']), seed=int(p['seed'])))
         self.now = 0
         """The plant's latest /clock (ns of sim time)."""
-        self.command_pub = self.create_publisher(HipCommand, '/hip_command', STREAM_QOS)
+        self.command_pub = self.create_publisher(HipCommand, HIP_COMMAND, STREAM_QOS)
         self.input = self.create_subscription(HipCommand, LINK_INPUT, self._on_command,
                                               STREAM_QOS)
-        self.create_subscription(Clock, '/clock', self._on_clock, STREAM_QOS)
+        self.create_subscription(Clock, CLOCK, self._on_clock, STREAM_QOS)
         self.create_service(Trigger, '~/status', self._on_status)
 
     def _on_command(self, message: HipCommand) -> None:

@@ -15,16 +15,15 @@ from trajectory_msgs.msg import JointTrajectory
 from balancer_bringup_scripts.fields import ScenarioError
 from balancer_bringup_scripts.reference_plan import SINE_SPACING, profile_entries
 from balancer_bringup_scripts.scenario import parse_command
-from balancer_control.reference_messages import entry_message
+from balancer_control.ros.reference_messages import entry_message
 from balancer_msgs.msg import BalanceSetpoint
 from balancer_plant.errors import BalancerError
-from balancer_plant.node_support import (
-    SCHEDULE_QOS,
-    ParameterTable,
-    Rejections,
-    run_node,
-)
 from balancer_plant.parameters import Param, Value
+from balancer_plant.ros.diagnostics import Rejections
+from balancer_plant.ros.parameters import ParameterTable
+from balancer_plant.ros.qos import SCHEDULE_QOS
+from balancer_plant.ros.spin import run_node
+from balancer_plant.topics import BALANCE_SETPOINT, HIP_TRAJECTORY
 
 PARAMS = [
     Param('initial', 0.0, 'rad', 'q2d before the first segment (the initial hip angle)',
@@ -54,8 +53,8 @@ class ReferenceNode(Node):
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
         self.table = ParameterTable(self, PARAMS, rejections=Rejections(self), check=self._check)
         messages = plan(self.table.values)
-        setpoints = self.create_publisher(BalanceSetpoint, '/balance_setpoint', SCHEDULE_QOS)
-        trajectories = self.create_publisher(JointTrajectory, '/hip_trajectory', SCHEDULE_QOS)
+        setpoints = self.create_publisher(BalanceSetpoint, BALANCE_SETPOINT, SCHEDULE_QOS)
+        trajectories = self.create_publisher(JointTrajectory, HIP_TRAJECTORY, SCHEDULE_QOS)
         for message in messages:
             (setpoints if isinstance(message, BalanceSetpoint) else trajectories).publish(message)
         count = sum(isinstance(m, BalanceSetpoint) for m in messages)

@@ -33,7 +33,6 @@ from balancer_bringup_scripts.fields import ScenarioError
 from balancer_bringup_scripts.graph_params import CONTROLLER
 from balancer_bringup_scripts.profile import CommandProfile, Segment
 from balancer_bringup_scripts.reference_plan import profile_entries
-from balancer_control.reference_messages import entry_message
 from balancer_control.reference_schedule import (
     Entry,
     Trajectory,
@@ -42,9 +41,17 @@ from balancer_control.reference_schedule import (
     check_trajectory,
 )
 from balancer_control.registry import controller_class
+from balancer_control.ros.reference_messages import entry_message
 from balancer_msgs.msg import BalanceSetpoint
 from balancer_plant.errors import BalancerError
-from balancer_plant.node_support import DIAGNOSTICS, DIAGNOSTICS_QOS, SCHEDULE_QOS, STREAM_QOS
+from balancer_plant.ros.qos import DIAGNOSTICS_QOS, SCHEDULE_QOS, STREAM_QOS
+from balancer_plant.topics import (
+    BALANCE_SETPOINT,
+    DIAGNOSTICS,
+    HIP_JOINT,
+    HIP_TRAJECTORY,
+    JOINT_STATES_REFERENCE,
+)
 
 TIMEOUT = 5.0
 """Seconds to wait for the graph (a subscriber, a service, the present reference)."""
@@ -86,9 +93,9 @@ def present_reference(node: Node) -> float:
     seen: list[float] = []
 
     def keep(message: JointStateMsg) -> None:
-        if 'hip' in message.name:
-            seen.append(float(message.position[list(message.name).index('hip')]))
-    node.create_subscription(JointStateMsg, '/joint_states/reference', keep, STREAM_QOS)
+        if HIP_JOINT in message.name:
+            seen.append(float(message.position[list(message.name).index(HIP_JOINT)]))
+    node.create_subscription(JointStateMsg, JOINT_STATES_REFERENCE, keep, STREAM_QOS)
     rclpy.spin_until_future_complete(node, _until(node, lambda: bool(seen)), timeout_sec=TIMEOUT)
     if not seen:
         raise GraphMissingError('no /joint_states/reference within 5 s: is the graph running?')
@@ -129,8 +136,8 @@ def send(node: Node, entry: Entry) -> None:
     """Publish a setpoint or trajectory once the controller subscribes, wait for delivery, and
     read the controller's verdict: RefusedError with its reason if it refused the entry."""
     message = entry_message(entry)
-    kind, topic = ((BalanceSetpoint, '/balance_setpoint') if isinstance(message, BalanceSetpoint)
-                   else (JointTrajectory, '/hip_trajectory'))
+    kind, topic = ((BalanceSetpoint, BALANCE_SETPOINT) if isinstance(message, BalanceSetpoint)
+                   else (JointTrajectory, HIP_TRAJECTORY))
     publisher = node.create_publisher(kind, topic, SCHEDULE_QOS)
     rclpy.spin_until_future_complete(node, _until(
         node, lambda: publisher.get_subscription_count() > 0), timeout_sec=TIMEOUT)
@@ -229,7 +236,7 @@ def entry_from_args(args: argparse.Namespace, node_factory: Any) -> Entry:
         raise ScenarioError('--duration is required with --ramp and --sine')
     if args.ramp is not None:
         to = cli_angle(args.ramp, '--ramp')
-        return check_trajectory(0.0, ['hip'], [args.duration], [[to]])
+        return check_trajectory(0.0, [HIP_JOINT], [args.duration], [[to]])
     if args.frequency is None:
         raise ScenarioError('--frequency is required with --sine')
     amplitude = cli_angle(args.sine, '--sine')
@@ -240,7 +247,7 @@ def entry_from_args(args: argparse.Namespace, node_factory: Any) -> Entry:
                                               duration=args.duration)])
     (sine,) = profile_entries(profile)
     assert isinstance(sine, Trajectory)
-    return check_trajectory(0.0, ['hip'], [p.time for p in sine.points],
+    return check_trajectory(0.0, [HIP_JOINT], [p.time for p in sine.points],
                             *_columns(sine.points))
 
 

@@ -6,7 +6,11 @@ the same topics, types and joint names as one recorded from the running nodes. N
 
 from __future__ import annotations
 
-JOINT_NAMES = ('foot', 'hip')
+FOOT_JOINT = 'foot'
+"""sensor_msgs/JointState name of the passive foot joint q1."""
+HIP_JOINT = 'hip'
+"""sensor_msgs/JointState and trajectory_msgs/JointTrajectory name of the actuated hip q2."""
+JOINT_NAMES = (FOOT_JOINT, HIP_JOINT)
 """Joint names in sensor_msgs/JointState: 'foot' is the passive joint q1, 'hip' the actuated q2."""
 
 JOINT_STATES = '/joint_states'
@@ -37,7 +41,7 @@ RUN_INFO = '/run_info'
 """std_msgs/String, one message (transient local): the run's description as JSON."""
 DIAGNOSTICS = '/diagnostics'
 """diagnostic_msgs/DiagnosticArray (REP 107): every input a node refused, one status each, level
-ERROR, name '<node>/<input>', message the reason (balancer_plant.node_support.Rejections)."""
+ERROR, name '<node>/<input>', message the reason (balancer_plant.ros.Rejections)."""
 
 TOPIC_TYPES: dict[str, str] = {
     CLOCK: 'rosgraph_msgs/msg/Clock',

@@ -1,0 +1,106 @@
+"""How a node refuses bad input: an error in its log and a DiagnosticStatus on /diagnostics
+(REP 107)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TypeVar
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+
+from balancer_plant.errors import BalancerError
+from balancer_plant.ros.qos import DIAGNOSTICS_QOS
+from balancer_plant.topics import DIAGNOSTICS
+
+HARDWARE_ID = 'balancer'
+"""hardware_id of every DiagnosticStatus the balancer nodes publish."""
+
+T = TypeVar('T')
+
+
+@dataclass
+class _Streak:
+    """Refusals of one input in a row with the same ``repeat_key`` and nothing accepted between."""
+
+    key: object
+    count: int
+    reason: str
+    values: dict[str, object]
+    reported: bool
+
+
+class Rejections:
+    """How a node refuses bad input: an error in its log and a DiagnosticStatus on /diagnostics.
+
+    Each refusal is one status (REP 107): level ERROR, name ``<node>/<input>`` (e.g.
+    ``controller/balance_setpoint``), message = the reason, hardware_id ``balancer``, and
+    key/values: what was refused (``value``, ...), what the node keeps instead (``kept``) and
+    ``count``. The node itself keeps its previous valid state and goes on; this only reports.
+
+    Inputs that arrive every step (commands, joint states) pass a ``repeat_key``: refusals of the
+    same input with the same key and nothing accepted in between form a streak, of which the 1st,
+    2nd, 4th, 8th, ... are reported, and the last when the streak ends (an accepted input, or a
+    refusal for another reason), so a broken publisher at 1 kHz cannot flood the log and the bag
+    while ``count`` still says how many were refused.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self._streaks: dict[str, _Streak] = {}
+
+    def reject(self, input_name: str, reason: str, *, repeat_key: object = None,
+               **values: object) -> None:
+        """Log and publish the refusal of ``input_name`` (e.g. 'balance_setpoint') for ``reason``.
+
+        ``values`` become the status' key/values (``value=``, ``kept=``, ...), as text.
+        """
+        streak = self._streaks.get(input_name)
+        if streak is not None and repeat_key is not None and streak.key == repeat_key:
+            streak.count += 1
+            streak.reason, streak.values = reason, values
+            streak.reported = not streak.count & (streak.count - 1)  # a power of two
+            if streak.reported:
+                self._publish(input_name, reason, streak.count, values)
+            return
+        self.accept(input_name)
+        if repeat_key is not None:
+            self._streaks[input_name] = _Streak(repeat_key, 1, reason, values, True)
+        self._publish(input_name, reason, 1, values)
+
+    def accept(self, input_name: str) -> None:
+        """An input of this kind was accepted: a streak of its refusals ends (its length is
+        reported if the last refusal was not). Cheap: it runs for every accepted message."""
+        if input_name in self._streaks:
+            streak = self._streaks.pop(input_name)
+            if not streak.reported:
+                self._publish(input_name, streak.reason, streak.count, streak.values)
+
+    def admit(self, input_name: str, read: Callable[[], T], **values: object) -> T | None:
+        """``read()`` (which checks a per-step input), or None after rejecting the input with the
+        BalancerError it raised (``values`` as in :meth:`reject`); a streak per reason."""
+        try:
+            result = read()
+        except BalancerError as error:
+            self.reject(input_name, str(error), repeat_key=str(error), **values)
+            return None
+        self.accept(input_name)
+        return result
+
+    def _publish(self, input_name: str, reason: str, count: int,
+                 values: dict[str, object]) -> None:
+        name = f'{self.node.get_name()}/{input_name}'
+        items = {**{key: str(value) for key, value in values.items()}, 'count': str(count)}
+        kept = f' (kept: {items["kept"]})' if 'kept' in items else ''
+        again = f' [{count} in a row]' if count > 1 else ''
+        self.node.get_logger().error(f'refused {input_name}: {reason}{kept}{again}')
+        status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=name, message=reason,
+                                  hardware_id=HARDWARE_ID,
+                                  values=[KeyValue(key=k, value=v) for k, v in items.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.node.get_clock().now().to_msg()
+        self.publisher.publish(array)
+
+
