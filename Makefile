@@ -1,7 +1,15 @@
 # One-command set-up and the project's main jobs. Every target creates .venv/ and installs what
 # is missing first, so `make demo` and `make test` work on a fresh clone.
+# PLATFORM=noble: the real Jazzy platform's versions (Ubuntu 24.04: Python 3.12, numpy 1.26.4,
+# scipy 1.11.4; requirements.txt's `# noble:` pins) in a venv of its own.
+PLATFORM ?= default
+ifeq ($(PLATFORM),noble)
+PYTHON ?= python3.12
+VENV ?= .venv-noble
+else
 PYTHON ?= python3
-VENV := .venv
+VENV ?= .venv
+endif
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
@@ -16,7 +24,8 @@ SOURCES := $(shell find $(PY_PACKAGES) -name '*.py' -o -name 'setup.py' -o -name
 $(STAMP): requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) \
 		$(addprefix balancer_msgs/,CMakeLists.txt package.xml pyproject.toml) $(wildcard balancer_msgs/msg/*.msg)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check -r requirements.txt
+	tools/requirements $(PLATFORM) > $(VENV)/requirements.txt
+	$(BIN)/pip install --quiet --disable-pip-version-check -r $(VENV)/requirements.txt
 	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation ./balancer_msgs
 	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps $(foreach p,$(PY_PACKAGES),-e ./$(p))
 	touch $(STAMP)
@@ -44,4 +53,4 @@ bench: $(STAMP)
 	$(BIN)/python -P -m bench $(BENCH_ARGS)
 
 clean:
-	rm -rf $(VENV) $(OUT) build install log
+	rm -rf .venv .venv-noble $(OUT) build install log

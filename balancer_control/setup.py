@@ -3,11 +3,18 @@
 from setuptools import find_packages, setup
 
 PACKAGE = 'balancer_control'
-# The registered control laws (balancer_control.registry.CONTROLLERS): one console script each,
-# `<name>_controller`, that runs the controller node with controller:=<name>. A test checks that
-# this list matches the registry.
-CONTROLLER_NAMES = ('angular_momentum', 'angular_momentum_2012', 'lqr', 'berkemeier_fearing',
-                    'grizzle', 'angular_momentum_integral')
+# The control laws this package ships, registry name -> class: registered in the entry-point group
+# balancer_control.controllers (what balancer_control.registry reads; other packages add theirs
+# there too), each with a console script `<name>_controller` that runs the controller node with
+# controller:=<name>.
+CONTROLLERS = {
+    'angular_momentum': 'angular_momentum:AngularMomentumController',
+    'angular_momentum_2012': 'angular_momentum:AngularMomentum2012Controller',
+    'lqr': 'lqr:LqrController',
+    'berkemeier_fearing': 'berkemeier_fearing:BerkemeierFearingController',
+    'grizzle': 'grizzle:GrizzleController',
+    'angular_momentum_integral': 'angular_momentum_integral:AngularMomentumIntegralController',
+}
 
 setup(
     name=PACKAGE,
@@ -22,10 +29,14 @@ setup(
     description='2D balancer controllers, gain design and velocity observer',
     license='Apache-2.0',
     python_requires='>=3.10',
-    entry_points={'console_scripts': [
-        'sensor_node = balancer_control.ros.sensor_node:main',
-        'controller_node = balancer_control.ros.controller_node:main',
-        *(f'{name}_controller = balancer_control.ros.controller_node:presets.{name}'
-          for name in CONTROLLER_NAMES),
-    ]},
+    entry_points={
+        'balancer_control.controllers': [f'{name} = {PACKAGE}.controllers.{target}'
+                                         for name, target in CONTROLLERS.items()],
+        'console_scripts': [
+            'sensor_node = balancer_control.ros.sensor_node:main',
+            'controller_node = balancer_control.ros.controller_node:main',
+            *(f'{name}_controller = balancer_control.ros.controller_node:presets.{name}'
+              for name in CONTROLLERS),
+        ],
+    },
 )

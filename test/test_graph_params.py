@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-import re
-from pathlib import Path
+from importlib.metadata import distribution
 
 import pytest
 import yaml
@@ -24,7 +23,7 @@ from balancer_bringup_scripts.graph_params import (
     read_params_yaml,
 )
 from balancer_bringup_scripts.scenario import load_scenario, parse_command
-from balancer_control.registry import CONTROLLERS
+from balancer_control.registry import CONTROLLERS, ENTRY_POINT_GROUP
 from balancer_plant.link_faults import LinkParameters
 from balancer_plant.model import RobotParameters
 from balancer_plant.motor import ActuatorParameters
@@ -119,11 +118,14 @@ def test_flatten_rebuild_round_trip_and_bad_value_names_the_field() -> None:
     assert not math.isnan(robot['robot.m1'])
 
 
-def test_one_console_script_per_registered_controller() -> None:
-    setup = (Path(__file__).parents[1] / 'balancer_control' / 'setup.py').read_text()
-    names = re.search(r'CONTROLLER_NAMES = \(([^)]*)\)', setup)
-    assert names is not None
-    assert set(re.findall(r"'(\w+)'", names.group(1))) == set(CONTROLLERS)
+def test_one_console_script_per_shipped_controller() -> None:
+    """Every law balancer_control registers has its preset console script `<name>_controller`."""
+    dist = distribution('balancer_control')
+    shipped = {p.name for p in dist.entry_points if p.group == ENTRY_POINT_GROUP}
+    scripts = {p.name for p in dist.entry_points if p.group == 'console_scripts'}
+    assert len(shipped) == 6
+    assert shipped <= set(CONTROLLERS)
+    assert {f'{name}_controller' for name in shipped} <= scripts
 
 
 def test_a_link_relay_gets_the_plants_clock_every_step() -> None:
