@@ -6,11 +6,19 @@
   <description>Python bringup of the 2D balancer (replaces launch files): scenarios, offline simulator, MCAP recording, metrics, plots and bag tools.</description>
   <maintainer email="maintainers@balancer.invalid">2D balancer maintainers</maintainer>
   <license>Apache-2.0</license>
-  <exec_depend>balancer_plant</exec_depend>
   <exec_depend>balancer_control</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>balancer_msgs</exec_depend>
+  <exec_depend>balancer_plant</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

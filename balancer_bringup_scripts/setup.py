@@ -13,7 +13,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
     ],
-    install_requires=['numpy', 'PyYAML', 'matplotlib', 'balancer_plant', 'balancer_control'],
+    install_requires=['numpy', 'PyYAML', 'matplotlib', 'rosbags', 'mcap', 'balancer_control', 'balancer_plant'],
     zip_safe=False,
     description='2D balancer bringup, scenarios, offline simulator, metrics, plots, bag tools',
     license='Apache-2.0',

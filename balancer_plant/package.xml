@@ -6,10 +6,15 @@
   <description>The 2D balancer's plant: rigid-body model (Azad and Featherstone 2015, eqs 1-5), integrator, DC motor, gearbox, PI velocity servo and encoders.</description>
   <maintainer email="maintainers@balancer.invalid">2D balancer maintainers</maintainer>
   <license>Apache-2.0</license>
-  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>balancer_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -12,7 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
     ],
-    install_requires=['numpy'],
+    install_requires=[],
     zip_safe=True,
     description='2D balancer plant: model, integrator, motor, servo, encoders',
     license='Apache-2.0',
