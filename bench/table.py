@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from balancer_bringup_scripts.text_table import text_table
+
 
 def fmt(value: object, digits: int = 3) -> str:
     """A cell: numbers to ``digits`` significant figures, None as '-'."""
@@ -22,15 +24,5 @@ def fmt(value: object, digits: int = 3) -> str:
 
 
 def table(headers: Sequence[str], rows: Sequence[Sequence[object]]) -> list[str]:
-    """Lines of a table with a header rule; the first column left-aligned, the rest right."""
-    cells = [[fmt(cell) for cell in row] for row in rows]
-    widths = [max(len(str(h)), *(len(r[i]) for r in cells)) if cells else len(str(h))
-              for i, h in enumerate(headers)]
-
-    def line(row: Sequence[str]) -> str:
-        parts = [row[0].ljust(widths[0])] + [c.rjust(w) for c, w in zip(row[1:], widths[1:],
-                                                                          strict=True)]
-        return ' | '.join(parts).rstrip()
-
-    return [line([str(h) for h in headers]), '-+-'.join('-' * w for w in widths),
-            *(line(row) for row in cells)]
+    """Lines of a table of values (cells by :func:`fmt`), in the project's one table layout."""
+    return text_table([str(h) for h in headers], [[fmt(cell) for cell in row] for row in rows])

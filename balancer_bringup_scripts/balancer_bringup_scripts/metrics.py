@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from balancer_bringup_scripts.text_table import text_table
 from balancer_bringup_scripts.trace import FloatArray, StepWindow, Trace
 from balancer_plant.errors import BalancerError
 
@@ -151,18 +152,10 @@ def compute_metrics(trace: Trace) -> RunMetrics:
 
 def format_table(rows: list[tuple[str, RunMetrics]]) -> str:
     """A plain-text table: one column per run label, one row per metric with its unit."""
-    header = ['metric', *(label for label, _ in rows)]
-    lines = [header]
-    for key, label, unit, none_text in ROWS:
-        cells = [f'{label} ({unit})' if unit else label]
-        cells += [_format_value(getattr(metrics, key), none_text) for _, metrics in rows]
-        lines.append(cells)
-    widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
-    text = [' | '.join(cell.ljust(w) if i == 0 else cell.rjust(w)
-                       for i, (cell, w) in enumerate(zip(line, widths, strict=True))).rstrip()
-            for line in lines]
-    text.insert(1, '-+-'.join('-' * w for w in widths))
-    return '\n'.join(text)
+    cells = [[f'{label} ({unit})' if unit else label,
+              *(_format_value(getattr(metrics, key), none_text) for _, metrics in rows)]
+             for key, label, unit, none_text in ROWS]
+    return '\n'.join(text_table(['metric', *(label for label, _ in rows)], cells))
 
 
 def _format_value(value: float | bool | None, none_text: str) -> str:

@@ -33,7 +33,7 @@ def _load(point: EntryPoint) -> type[Controller] | None:
     where = f'{point.name} = {point.value}'
     try:
         cls = point.load()
-    except Exception as error:  # noqa: BLE001 - a broken plug-in must not break the others
+    except Exception as error:
         warnings.warn(f'{ENTRY_POINT_GROUP}: {where} cannot be loaded: {error}', stacklevel=3)
         return None
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
