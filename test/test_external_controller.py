@@ -13,7 +13,6 @@ import os
 import subprocess
 import sys
 import textwrap
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -38,7 +37,7 @@ setup(name='my-balancer-laws', version='0.0.1', py_modules=['my_balancer_laws'],
 
 
 @pytest.fixture(scope='module')
-def site(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]]:
+def site(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     """The environment of a process that has the external package installed."""
     source = tmp_path_factory.mktemp('my_balancer_laws')
     (source / 'my_balancer_laws.py').write_text(textwrap.dedent(CONTROLLER), encoding='utf-8')
