@@ -16,9 +16,8 @@ from balancer_control.reference_schedule import (
     Setpoint,
     Trajectory,
     TrajectoryPoint,
-    ns_to_seconds,
-    seconds_to_ns,
 )
+from balancer_plant.timebase import ns_to_seconds, seconds_to_ns
 
 SINE_SPACING = 0.01
 """Default time between the points of a sine (s)."""

@@ -34,16 +34,6 @@ class ScheduleError(BalancerError):
     """A setpoint or trajectory that cannot be followed; the message says which field is wrong."""
 
 
-def ns_to_seconds(ns: int) -> float:
-    """Integer nanoseconds (a ROS stamp or duration) as seconds, correctly rounded."""
-    return ns / 1e9
-
-
-def seconds_to_ns(seconds: float) -> int:
-    """Seconds as integer nanoseconds (the resolution of ROS stamps and durations)."""
-    return round(seconds * 1e9)
-
-
 @dataclass(frozen=True)
 class Setpoint:
     """Hold q2d = ``q2`` (rad) from ``start`` (s) on."""

@@ -13,11 +13,10 @@ from balancer_control.reference_schedule import (
     Trajectory,
     check_setpoint,
     check_trajectory,
-    ns_to_seconds,
-    seconds_to_ns,
 )
 from balancer_msgs.msg import BalanceSetpoint
 from balancer_plant.ros.conversions import stamp, stamp_to_ns
+from balancer_plant.timebase import ns_to_seconds, seconds_to_ns, split_ns
 from balancer_plant.topics import HIP_JOINT
 
 
@@ -30,12 +29,12 @@ def entry_message(entry: Entry) -> BalanceSetpoint | JointTrajectory:
     trajectory = JointTrajectory(joint_names=[HIP_JOINT])
     trajectory.header.stamp = stamp(seconds_to_ns(entry.start))
     for point in entry.points:
-        ns = seconds_to_ns(point.time)
+        sec, nanosec = split_ns(seconds_to_ns(point.time))
         trajectory.points.append(JointTrajectoryPoint(
             positions=[point.position],
             velocities=[] if point.velocity is None else [point.velocity],
             accelerations=[] if point.acceleration is None else [point.acceleration],
-            time_from_start=Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+            time_from_start=Duration(sec=sec, nanosec=nanosec)))
     return trajectory
 
 

@@ -10,16 +10,18 @@ from sensor_msgs.msg import JointState as JointStateMsg
 
 from balancer_plant.errors import BalancerError
 from balancer_plant.model import JointState
+from balancer_plant.timebase import join_ns, split_ns
 
 
 def stamp(ns: int) -> Time:
     """A builtin_interfaces/Time from integer nanoseconds."""
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = split_ns(ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def stamp_to_ns(time: Time) -> int:
     """Integer nanoseconds of a builtin_interfaces/Time (or Duration)."""
-    return int(time.sec) * 1_000_000_000 + int(time.nanosec)
+    return join_ns(time.sec, time.nanosec)
 
 
 def joint_state(ns: int, names: Sequence[str], position: Iterable[float],
