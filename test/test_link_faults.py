@@ -99,7 +99,7 @@ def test_a_lost_command_is_missing_and_the_last_one_is_held() -> None:
     commands = [float(k) for k in range(200)]
     got = through(link, commands)
     dropped = sorted(lost(0.4, seed=2, count=200))
-    assert link.missing == len(dropped) == link.faults.dropped
+    assert link.missing == len(dropped) == link.dropped
     assert link.late == 0
     for k in range(200):
         kept = [j for j in range(k + 1) if j not in dropped]

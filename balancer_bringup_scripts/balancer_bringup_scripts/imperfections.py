@@ -3,7 +3,9 @@
 Each entry is ``false`` (or absent: perfect), ``true`` (the paper's values) or a mapping that
 overrides some of the paper's values. Model error (7.2 ii) is not here: it is the scenario's
 ``controller.model``. Beyond the paper, ``link`` puts a faulty link (delay, loss) between the
-controller and the plant (docs/failure.md). The format is documented in docs/imperfections.md.
+controller and the plant (docs/failure.md); for the robustness benchmark, seeded measurement
+noise (``noise``), seeded hip-torque noise (``torque_noise``) and a first-order torque response
+(``torque_response``), offline only. The format is documented in docs/imperfections.md.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from balancer_control.observer import PAPER_RHO, check_observer_gain
 from balancer_plant.encoders import HIP_MOTOR_ENCODER, PASSIVE_JOINT_ENCODER, Encoder
 from balancer_plant.errors import BalancerError
 from balancer_plant.link_faults import LinkParameters
+from balancer_plant.noise import MeasurementNoise, TorqueNoise, check_torque_response
 from balancer_plant.motor import (
     ActuatorParameters,
     GearboxParameters,
@@ -47,6 +50,36 @@ class Imperfections:
     """Beyond the paper: delay and loss between controller and plant; None is a perfect link."""
     watchdog: float | None = None
     """The plant's command watchdog (s of sim time); None: :meth:`command_watchdog`'s default."""
+    noise: MeasurementNoise | None = None
+    """Beyond the paper: seeded Gaussian noise on the measured angles (after the encoders) and
+    on the rates handed to the controller; None: none. Offline only."""
+    torque_noise: TorqueNoise | None = None
+    """Beyond the paper: seeded Gaussian noise on the hip torque the plant applies (torque
+    source only); None: none. Offline only."""
+    torque_response: float | None = None
+    """Beyond the paper: K of the applied torque's first-order response, tau = tau_prev +
+    K (tau_des - tau_prev) per period, 0 < K <= 1 (torque source only); None: immediate.
+    Offline only."""
+
+    def __post_init__(self) -> None:
+        if self.actuator is not None:
+            for name in ('torque_noise', 'torque_response'):
+                if getattr(self, name) is not None:
+                    raise ScenarioError(
+                        f'imperfections.{name}: acts on a torque command, but '
+                        'imperfections.actuator makes the command a hip velocity for the '
+                        'servo; use one or the other')
+        if self.torque_response is not None:
+            try:
+                check_torque_response(self.torque_response)
+            except BalancerError as error:
+                raise ScenarioError(f'imperfections.{error}') from None
+
+    @property
+    def offline_only(self) -> list[str]:
+        """The switched-on imperfections the ROS graph does not have (noise, torque_*)."""
+        return [name for name in ('noise', 'torque_noise', 'torque_response')
+                if getattr(self, name) is not None]
 
     @classmethod
     def sect_7_2(cls) -> Imperfections:
@@ -96,6 +129,12 @@ class Imperfections:
             parts.append(f'link {self.link.describe()}')
         if self.watchdog is not None:
             parts.append(f'command watchdog {self.watchdog:g} s')
+        if self.noise is not None:
+            parts.append(self.noise.describe())
+        if self.torque_response is not None:
+            parts.append(f'torque response K = {self.torque_response:g} per period')
+        if self.torque_noise is not None:
+            parts.append(self.torque_noise.describe())
         return '; '.join(parts) or 'none'
 
 
@@ -109,9 +148,16 @@ def parse_imperfections(data: Any, control_period: float) -> Imperfections:
     link = _optional(top, 'link', _link)
     watchdog = (top.number('watchdog', minimum=0.0, exclusive_minimum=True,
                            maximum=MAX_WATCHDOG, unit='s') if top.has('watchdog') else None)
+    noise = _optional(top, 'noise', _noise)
+    torque_noise = _optional(top, 'torque_noise', _torque_noise)
+    torque_response = None
+    if top.raw('torque_response', None) not in (None, False):
+        torque_response = top.number('torque_response', minimum=0.0, exclusive_minimum=True,
+                                     maximum=1.0)
     top.finish()
     return Imperfections(delay=delay, encoders=encoders, observer_rho=observer,
-                         actuator=actuator, link=link, watchdog=watchdog)
+                         actuator=actuator, link=link, watchdog=watchdog, noise=noise,
+                         torque_noise=torque_noise, torque_response=torque_response)
 
 
 def _optional(top: Section, key: str, parse: Any) -> Any:
@@ -199,8 +245,30 @@ def _actuator(section: Section) -> ActuatorParameters:
 def _link(section: Section) -> LinkParameters:
     delay = section.number('delay', 0.0, minimum=0.0, unit='s')
     loss = section.number('loss', 0.0, minimum=0.0, maximum=1.0)
+    seed = _seed(section)
+    section.finish()
+    return _built(section.where, LinkParameters, delay=delay, loss=loss, seed=seed)
+
+
+def _seed(section: Section) -> int:
+    """A section's ``seed``: a whole number >= 0, default 0."""
     seed = section.number('seed', 0, minimum=0)
     if seed != int(seed):
         raise ScenarioError(f'{section.path("seed")}: must be a whole number, got {seed:g}')
+    return int(seed)
+
+
+def _noise(section: Section) -> MeasurementNoise:
+    angles = {name: section.number(name, 0.0, minimum=0.0, unit='rad') for name in ('q1', 'q2')}
+    rates = {name: section.number(name, 0.0, minimum=0.0, unit='rad/s')
+             for name in ('q1_dot', 'q2_dot')}
+    seed = _seed(section)
     section.finish()
-    return _built(section.where, LinkParameters, delay=delay, loss=loss, seed=int(seed))
+    return _built(section.where, MeasurementNoise, **angles, **rates, seed=seed)
+
+
+def _torque_noise(section: Section) -> TorqueNoise:
+    sigma = section.number('sigma', 0.0, minimum=0.0, unit='N m')
+    seed = _seed(section)
+    section.finish()
+    return _built(section.where, TorqueNoise, sigma=sigma, seed=seed)

@@ -20,19 +20,21 @@ Perfect modelling (Sect. 7.1) runs the controller at the scenario's control rate
 default) with no delay, where the paper's Simulink model ran it continuously: at poles of -7 the
 difference is far below the metrics' resolution (see docs/reproduction.md).
 
-Two engines run the same loop. 'python' runs every period through the stages. 'compiled' (the
-perfect case with a controller that has a compiled law) runs the spans between two changes of a
-setpoint command in :mod:`balancer_bringup_scripts.fast_sim`'s numba loop, which calls the same
-scalar functions as the stages; the controller is still retargeted here, in Python, at each
-span's start, and trajectory spans (ramps, sines, points) still run in Python. Their traces are
-the same (tested bit for bit in test/test_fast_sim.py).
+Two engines run the same loop. 'python' runs every period through the stages. 'compiled' (any
+controller with a compiled law: every registered one) runs the whole loop, every imperfection
+included, in :mod:`balancer_bringup_scripts.fast_sim`'s numba loop, which calls the same scalar
+functions as the stages, starting from the state of the stages built here; the controller is
+retargeted here, in Python, at every change of the reference (its gain design), before the loop
+runs. Their traces are the same bit for bit (test/test_fast_sim.py).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from balancer_bringup_scripts import fast_sim
 from balancer_bringup_scripts.scenario import Scenario
@@ -43,9 +45,10 @@ from balancer_control.controllers.base import Reference
 from balancer_control.registry import make_controller
 from balancer_control.sensor_stage import SensorStage
 from balancer_plant.actuated_plant import ServoPlant
-from balancer_plant.errors import TargetError
+from balancer_plant.dynamics import FALL_NONE
+from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.fall import fall_reason
-from balancer_plant.link_faults import CommandLink
+from balancer_plant.link_faults import LINK_SLOTS, CommandLink, link_draws
 from balancer_plant.model import JointState, RobotModel
 from balancer_plant.plant_stage import DrivenPlant, PlantStage, TorqueSource
 
@@ -83,9 +86,29 @@ def build_stages(scenario: Scenario) -> tuple[PlantStage, SensorStage, ControlSt
     if imperfect.link is not None:
         link = CommandLink(imperfect.link, period, plant.hold_command(),
                            imperfect.command_watchdog)
-    return (PlantStage(plant, delay=imperfect.delay, link=link),
-            SensorStage(imperfect.encoders, imperfect.observer_rho, period),
+    return (PlantStage(plant, delay=imperfect.delay, link=link,
+                       torque_response=imperfect.torque_response,
+                       torque_noise=imperfect.torque_noise),
+            SensorStage(imperfect.encoders, imperfect.observer_rho, period, imperfect.noise),
             ControlStage(controller, path))
+
+
+@dataclass
+class LawSchedule:
+    """The controller's law for every sample: one row of parameters per distinct reference."""
+
+    rows: list[tuple[float, ...]] = field(default_factory=list)
+    """:meth:`Controller.compiled_law` parameters, one row per reference."""
+    refs: list[tuple[float, float, float]] = field(default_factory=list)
+    """(q2d, q2d', q1d) of each row, for the trace."""
+    references: list[Reference] = field(default_factory=list)
+    """Each row's reference (to replay a step in Python)."""
+    row_of: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """The row of each sample."""
+    stop: int = 0
+    """Samples 0..stop-1 have a row; stop < samples when retargeting failed at ``stop``."""
+    error: TargetError | None = None
+    """That failure, raised when the run reaches ``stop`` without falling."""
 
 
 class SimulationRun:
@@ -158,87 +181,194 @@ class SimulationRun:
                 progress(k / self.samples)
         return None
 
-    def compiled(self, start: int, stop: int) -> int | None:
-        """Periods start..stop-1, over which the command is constant, in the compiled loop.
-
-        The controller is retargeted here in Python (its own gain design) and hands its law to
-        :func:`~balancer_bringup_scripts.fast_sim.run_span`; a controller without a compiled
-        law, or a plant that is not the ideal torque source, runs in Python instead.
-        """
-        if self.fallen(start):
-            return start
-        sample = self.retarget(start * self.period)
+    def schedule(self) -> LawSchedule:
+        """Retarget the controller at every change of the reference, as :meth:`python` does,
+        collecting its compiled law's parameters (for :func:`fast_sim.run_loop`)."""
+        plan = LawSchedule(row_of=np.zeros(self.samples, dtype=np.int64), stop=self.samples)
         controller = self.control.controller
-        law = controller.compiled_law()
-        source = self.plant.plant
-        if (law is None or not isinstance(source, TorqueSource) or self.plant.delay
-                or self.plant.link is not None or self.control.actuator_path is not None
-                or not self.sensors.perfect):
-            return self.python(start, stop)
-        kernel = fast_sim.compiled_run_span()
-        torque_plant, trace, robot = source.plant, self.trace, self.scenario.robot
-        constants = tuple(float(v) for v in self.model.constants)
-        params = tuple(float(v) for v in law.params)
-        chunk = stop - start if self.progress is None else 10 * self.report_every
-        q1, q2, w1, w2 = torque_plant.state
-        n = reached = start
-        while n < stop:
-            end = min(n + chunk, stop)
-            reached, q1, q2, w1, w2 = kernel(
-                constants, robot.l1, robot.l2, law.law, params, q1, q2, w1, w2, n, end,
-                self.period, torque_plant.substeps, trace.q1, trace.q2, trace.q1_dot,
-                trace.q2_dot, trace.torque)
-            self.fill_constant_columns(n, reached, sample)
-            if reached < end:
+        for span in fast_sim.plan_spans(self.scenario.command, self.period, self.samples):
+            for k in range(span.start, span.start + 1 if span.constant else span.stop):
+                before = self.reference
+                try:
+                    sample = self.retarget(k * self.period)
+                except TargetError as error:
+                    plan.stop, plan.error = k, error
+                    return plan
+                if self.reference is not before or not plan.rows:
+                    law = controller.compiled_law()
+                    if law is None:
+                        raise BalancerError(f'{controller.name} has no compiled law')
+                    plan.rows.append(tuple(law.params))
+                    plan.refs.append((sample.q2, sample.q2_dot, self.q1_ref))
+                    plan.references.append(sample)
+                stop = span.stop if span.constant else k + 1
+                plan.row_of[k:stop] = len(plan.rows) - 1
+        return plan
+
+    def compiled(self) -> Trace:
+        """The whole run in :func:`fast_sim.run_loop`, from the stages' present state."""
+        plan = self.schedule()
+        loop = CompiledLoop(self, plan)
+        chunk = plan.stop if self.progress is None else 10 * self.report_every
+        n, code = 0, FALL_NONE
+        while n < plan.stop:
+            n, code = loop.run(n, min(n + chunk, plan.stop))
+            if code != FALL_NONE:
                 break
-            n = end
             if self.progress is not None:
                 self.progress(n / self.samples)
-        torque_plant.state = JointState(q1, q2, w1, w2)
-        if reached > start:  # report() tells the last step, as after the Python loop
-            last = reached - 1
-            controller.torque(JointState(trace.q1[last], trace.q2[last], trace.q1_dot[last],
-                                         trace.q2_dot[last]))
-        if reached < stop and self.fallen(reached):
-            return reached
-        return None
-
-    def run(self, engine: str) -> Trace:
-        """The whole run with engine 'python' or 'compiled'; the trace, cut at a fall."""
-        spans = (fast_sim.plan_spans(self.scenario.command, self.period, self.samples)
-                 if engine == 'compiled' else [fast_sim.Span(0, self.samples, constant=False)])
-        for span in spans:
-            runner = self.compiled if span.constant else self.python
-            fell_at = runner(span.start, span.stop)
-            if fell_at is not None:
-                return self.trace.head(fell_at)
+        loop.finish(n)
+        if code == fast_sim.SINGULAR:
+            self.replay(plan, n, loop.law_state, loop.estimate(n))
+            raise BalancerError(f'the compiled law refused sample {n} and the Python law did '
+                                'not (a bug: the engines must agree)')
+        if n > 0:
+            self.replay(plan, n - 1, loop.law_before, loop.estimate(n - 1))
+        if code != FALL_NONE or (n < self.samples and self.fallen(n)):
+            self.fallen(n)
+            return self.trace.head(n)
+        if plan.error is not None:
+            raise plan.error
         if self.progress is not None:
             self.progress(1.0)
         return self.trace
 
-    def fill_constant_columns(self, start: int, stop: int, sample: Reference) -> None:
-        """The columns the compiled loop does not write, as the Python loop writes them."""
-        trace, rows = self.trace, slice(start, stop)
-        trace.t[rows] = np.arange(start, stop) * self.period
-        trace.q1_measured[rows] = trace.q1[rows]
-        trace.q2_measured[rows] = trace.q2[rows]
-        trace.q1_dot_estimated[rows] = trace.q1_dot[rows]
-        trace.q2_dot_estimated[rows] = trace.q2_dot[rows]
-        trace.q2_ref[rows] = sample.q2
-        trace.q2_ref_dot[rows] = sample.q2_dot
-        trace.q1_ref[rows] = self.q1_ref
-        trace.hip_torque[rows] = trace.torque[rows]
+    def replay(self, plan: LawSchedule, k: int, law_state: npt.NDArray[np.float64],
+               estimate: JointState) -> None:
+        """Step k's control law again in Python from the law's state before it, so the
+        controller ends as after the Python engine (its report; a refusal raises here)."""
+        controller = self.control.controller
+        controller.load_law_state(law_state)
+        controller.set_reference(plan.references[int(plan.row_of[k])])
+        controller.torque(estimate)
+
+    def run(self, engine: str) -> Trace:
+        """The whole run with engine 'python' or 'compiled'; the trace, cut at a fall."""
+        if engine == 'compiled':
+            return self.compiled()
+        fell_at = self.python(0, self.samples)
+        if fell_at is not None:
+            return self.trace.head(fell_at)
+        if self.progress is not None:
+            self.progress(1.0)
+        return self.trace
+
+
+class CompiledLoop:
+    """:func:`fast_sim.run_loop`'s arguments, taken from a run's stages, and its state back."""
+
+    def __init__(self, run: SimulationRun, plan: LawSchedule) -> None:
+        self.run_ = run
+        plant_stage, sensors, control = run.plant, run.sensors, run.control
+        source = plant_stage.plant
+        samples = run.samples
+        cfg = np.zeros(fast_sim.CONFIG_FLOATS)
+        icfg = np.zeros(fast_sim.CONFIG_INTS, dtype=np.int64)
+        state = np.zeros(fast_sim.STATE_FLOATS)
+        flags = np.zeros(fast_sim.STATE_INTS, dtype=np.int64)
+        cfg[fast_sim.F_PERIOD] = run.period
+        cfg[fast_sim.F_L1], cfg[fast_sim.F_L2] = run.model.parameters.l1, run.model.parameters.l2
+        controller = control.controller
+        law = controller.compiled_law()
+        icfg[fast_sim.I_LAW] = 0 if law is None else law.law
+        if sensors.encoders is not None:
+            icfg[fast_sim.I_ENCODERS] = 1
+            q1, q2 = sensors.encoders
+            cfg[fast_sim.F_BIAS1], cfg[fast_sim.F_RES1] = q1.bias, q1.resolution
+            cfg[fast_sim.F_BIAS2], cfg[fast_sim.F_RES2] = q2.bias, q2.resolution
+        if sensors.observers is not None:
+            icfg[fast_sim.I_OBSERVER] = 1
+            cfg[fast_sim.F_RHO] = sensors.observers[0].rho
+        self.noise = (sensors.noise.draws(samples) if sensors.noise is not None
+                      else np.zeros((1, 4)))
+        icfg[fast_sim.I_NOISE] = int(sensors.noise is not None)
+        icfg[fast_sim.I_PATH] = int(control.actuator_path is not None)
+        link = plant_stage.link
+        if link is not None:
+            icfg[fast_sim.I_LINK] = 1
+            cfg[fast_sim.F_LOSS] = link.parameters.loss
+            icfg[fast_sim.I_DELAY_NS], icfg[fast_sim.I_PERIOD_NS] = link.delay_ns, link.period_ns
+            icfg[fast_sim.I_WATCHDOG] = link.watchdog_limit
+            state[fast_sim.S_HELD] = link.held
+            self.link = (link.ints.copy(), link.steps.copy(), link.values.copy())
+            self.draws = link_draws(link.parameters, samples)
+        else:
+            self.link = (np.zeros(LINK_SLOTS, dtype=np.int64), np.zeros(1, dtype=np.int64),
+                         np.zeros(1))
+            self.draws = np.zeros(1)
+        icfg[fast_sim.I_DELAY] = int(plant_stage.delay)
+        state[fast_sim.S_PENDING] = plant_stage.pending
+        if plant_stage.torque_response is not None:
+            icfg[fast_sim.I_RESPONSE] = 1
+            cfg[fast_sim.F_RESPONSE] = plant_stage.torque_response
+            state[fast_sim.S_APPLIED] = plant_stage.applied
+        noise = plant_stage.torque_noise
+        icfg[fast_sim.I_TORQUE_NOISE] = int(noise is not None)
+        self.torque_noise = noise.draws(samples) if noise is not None else np.zeros(1)
+        state[:4] = source.state
+        flags[fast_sim.B_SWITCHED_OFF] = int(plant_stage.switched_off)
+        self.motor: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+        self.gearbox: tuple[float, float, float] = (1.0, 1.0, 1.0)
+        self.gains: tuple[float, float, float] = (0.0, 0.0, 1.0)
+        if isinstance(source, ServoPlant):
+            actuator = source.actuator
+            icfg[fast_sim.I_SERVO], icfg[fast_sim.I_SUBSTEPS] = 1, actuator.substeps
+            self.motor = actuator.motor.as_tuple()
+            self.gearbox = actuator.gearbox.as_tuple()
+            self.gains = actuator.servo.as_tuple()
+            state[fast_sim.S_CURRENT], state[fast_sim.S_INTEGRAL] = (source.current,
+                                                                     source.servo.integral)
+            flags[fast_sim.B_SERVO_ENABLED] = int(source.servo.enabled)
+        elif isinstance(source, TorqueSource):
+            icfg[fast_sim.I_SUBSTEPS] = source.plant.substeps
+        else:
+            raise BalancerError(f'the compiled engine has no plant like {type(source).__name__}')
+        self.cfg, self.icfg, self.state, self.flags = cfg, icfg, state, flags
+        self.k_plant = tuple(float(v) for v in run.model.constants)
+        self.k_law = tuple(float(v) for v in controller.model.constants)
+        self.law_rows = np.array(plan.rows or [(0.0,) * 8], dtype=np.float64)
+        self.ref_rows = np.array(plan.refs or [(0.0,) * 3], dtype=np.float64)
+        self.row_of = plan.row_of
+        self.law_state = controller.law_state()
+        self.law_before = self.law_state.copy()
+        self.out = np.zeros((fast_sim.COLUMNS, samples))
+
+    def run(self, start: int, stop: int) -> tuple[int, int]:
+        """Periods start..stop-1 compiled; (where it stopped, FALL_* or SINGULAR code)."""
+        reached, code = fast_sim.compiled_loop()(
+            self.cfg, self.icfg, self.k_plant, self.k_law, self.motor, self.gearbox,
+            self.gains, self.law_rows, self.ref_rows, self.row_of, self.law_state,
+            self.law_before, self.state, self.flags, *self.link, self.draws, self.noise,
+            self.torque_noise, start, stop, self.out)
+        return int(reached), int(code)
+
+    def estimate(self, k: int) -> JointState:
+        """The estimate handed to the law at sample k (the loop stores it before the law)."""
+        return JointState(*self.out[5:9, k].tolist())
+
+    def finish(self, reached: int) -> None:
+        """Copy rows 0..reached-1 into the trace and the final state into the stages."""
+        run = self.run_
+        rows = slice(0, reached)
+        for index, column in enumerate(run.columns):
+            column[rows] = self.out[index, rows]
+        state = JointState(*self.state[:4].tolist())
+        source = run.plant.plant
+        if isinstance(source, ServoPlant):
+            source.state, source.current = state, float(self.state[fast_sim.S_CURRENT])
+            source.servo.integral = float(self.state[fast_sim.S_INTEGRAL])
+        elif isinstance(source, TorqueSource):
+            source.plant.state = state
 
 
 def simulate(scenario: Scenario, *, progress: ProgressCallback | None = None,
              engine: str = 'auto') -> Trace:
     """Run a scenario offline; return its trace (cut short if the robot falls).
 
-    ``engine``: 'python' runs every period through the stages above; 'compiled' runs the spans
-    where the command is constant in the numba loop of :mod:`balancer_bringup_scripts.fast_sim`
-    (perfect modelling and a controller with a compiled law only; the same trace to rounding);
-    'auto' (default) compiles when that pays (:func:`~balancer_bringup_scripts.fast_sim.
-    choose_engine`). ``progress`` is called with the fraction done, about every 1 % in Python,
-    every 10 % in the compiled loop.
+    ``engine``: 'python' runs every period through the stages above; 'compiled' runs the whole
+    loop in the numba loop of :mod:`balancer_bringup_scripts.fast_sim` (any controller with a
+    compiled law, every imperfection; the same trace bit for bit); 'auto' (default) compiles
+    whenever it can (:func:`~balancer_bringup_scripts.fast_sim.choose_engine`). ``progress`` is
+    called with the fraction done, about every 1 % in Python, every 10 % in the compiled loop.
     """
     return SimulationRun(scenario, progress).run(fast_sim.choose_engine(scenario, engine))

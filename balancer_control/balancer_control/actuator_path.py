@@ -14,7 +14,18 @@ error of only Ts q2'' and turn it into a weak torque source (docs/imperfections.
 from __future__ import annotations
 
 from balancer_plant.checks import check_number
+from balancer_plant.dynamics import Constants, forward_dynamics
+from balancer_plant.jit import jitable
 from balancer_plant.model import JointState, RobotModel
+
+
+@jitable
+def actuator_path_step(k: Constants, velocity: float, period: float, q1: float, q2: float,
+                       w1: float, w2: float, torque: float) -> tuple[float, float]:
+    """(v(k), q2''_desired(k)): the forward dynamics of the model ``k`` at the estimate, then
+    v(k) = v(k-1) + Ts q2''_desired (Fig. 7); ``velocity`` is v(k-1)."""
+    _, acceleration = forward_dynamics(k, q1, q2, w1, w2, torque)
+    return velocity + period * acceleration, acceleration
 
 
 class ActuatorPath:
@@ -31,8 +42,7 @@ class ActuatorPath:
 
     def command(self, estimate: JointState, torque: float) -> float:
         """The hip velocity command (rad/s) for the control law's torque (N m)."""
-        _, self.acceleration = self.model.forward_dynamics(estimate, torque)
-        if self.velocity is None:
-            self.velocity = estimate.q2_dot
-        self.velocity += self.period * self.acceleration
+        previous = estimate.q2_dot if self.velocity is None else self.velocity
+        self.velocity, self.acceleration = actuator_path_step(
+            self.model.constants, previous, self.period, *estimate, torque)
         return self.velocity

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from balancer_plant.checks import check_number
 from balancer_plant.errors import ParameterError
+from balancer_plant.jit import jitable
 
 PAPER_RHO = 200.0
 """rho of Sect. 7.2 iv (1/s)."""
@@ -31,6 +32,14 @@ def check_observer_gain(rho: float, period: float, *, where: str = 'observer.rho
                              f'at z = 1 - rho Ts = {1.0 - rho * period:g}, unstable unless '
                              f'0 < rho Ts < 2 (rho < {2.0 / period:g} 1/s)')
     return rho
+
+
+@jitable
+def observer_step(angle: float, velocity: float, measured: float, rho: float, ts: float
+                  ) -> tuple[float, float]:
+    """Eqs (25)-(26) once: (theta_hat(n+1), w(n+1)) from theta_hat(n), w(n) and theta(n)."""
+    error = measured - angle
+    return angle + ts * (velocity + 2.0 * rho * error), velocity + ts * rho * rho * error
 
 
 class HarneforsNeeObserver:
@@ -57,9 +66,6 @@ class HarneforsNeeObserver:
         if self.angle is None:
             self.reset(measured)
         assert self.angle is not None
-        ts, rho = self.period, self.rho
-        error = measured - self.angle
-        velocity = self.velocity
-        self.velocity = velocity + ts * rho * rho * error
-        self.angle = self.angle + ts * (velocity + 2.0 * rho * error)
+        self.angle, self.velocity = observer_step(self.angle, self.velocity, measured, self.rho,
+                                                  self.period)
         return self.velocity

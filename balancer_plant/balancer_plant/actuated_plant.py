@@ -13,11 +13,78 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from balancer_plant.dynamics import Constants, forward_dynamics, rk4_step
 from balancer_plant.errors import ParameterError
+from balancer_plant.jit import jitable
 from balancer_plant.model import JointState, RobotModel, RobotParameters
-from balancer_plant.motor import ActuatorParameters, PiVelocityServo, current_step
-from balancer_plant.plant import rk4_step
+from balancer_plant.motor import (
+    ActuatorParameters,
+    PiVelocityServo,
+    current_step_terms,
+    gearbox_joint_torque,
+    pi_servo_output,
+)
 from balancer_plant.plant_stage import PeriodRecord
+
+ServoPeriod = tuple[float, float, float, float, float, float, float, float, bool,
+                    float, float, float, float, float]
+"""What :func:`servo_period` returns: q1, q2, q1', q2', current, z, mean hip torque, mean
+voltage, saturated, and the five energies of :class:`EnergyLedger` (electrical, copper,
+back_emf, motor_shaft, joint) accumulated."""
+
+
+@jitable
+def servo_period(k: Constants, motor: tuple[float, float, float, float],
+                 gearbox: tuple[float, float, float], gains: tuple[float, float, float],
+                 enabled: bool, q1: float, q2: float, w1: float, w2: float, current: float,
+                 integral: float, velocity_command: float, period: float, substeps: int,
+                 electrical: float, copper: float, back_emf: float, motor_shaft: float,
+                 joint: float) -> ServoPeriod:
+    """One control period of the servo plant with the velocity command held (module docstring).
+
+    ``motor`` is :meth:`MotorParameters.as_tuple`, ``gearbox`` and ``gains`` the gearbox's and
+    servo's ``as_tuple``; the energies are the ledger's so far.
+    """
+    r, ke, tau, kt = motor
+    ratio, efficiency, creep = gearbox
+    kp, ki, limit = gains
+    h = period / substeps
+    torque_sum = voltage_sum = 0.0
+    saturated = False
+    for _ in range(substeps):
+        error = velocity_command - w2
+        voltage, clipped, integrating = pi_servo_output(enabled, kp, ki, limit, integral, error)
+        saturated = saturated or clipped
+        speed = ratio * w2
+        # Predicted hip acceleration: V and phi' vary linearly over the substep.
+        _, alpha = forward_dynamics(
+            k, q1, q2, w1, w2, gearbox_joint_torque(ratio, efficiency, creep, kt * current,
+                                                    speed))
+        rate = 0.0
+        if not clipped and enabled:
+            end = voltage + h * (ki * error - kp * alpha)
+            end = max(-limit, min(limit, end))
+            rate = (end - voltage) / h
+        end_current, mean, supply, heat, emf = current_step_terms(
+            r, ke, tau, current, voltage, speed, h, rate, ratio * alpha)
+        motor_torque = kt * mean
+        joint_torque = gearbox_joint_torque(ratio, efficiency, creep, motor_torque,
+                                            speed + 0.5 * h * ratio * alpha)
+        n1, n2, v1, v2 = rk4_step(k, q1, q2, w1, w2, joint_torque, h)
+        travel = n2 - q2
+        if integrating:
+            integral += velocity_command * h - travel
+        electrical += supply
+        copper += heat
+        back_emf += emf
+        motor_shaft += motor_torque * ratio * travel
+        joint += joint_torque * travel
+        torque_sum += joint_torque
+        voltage_sum += voltage + 0.5 * h * rate
+        current = end_current
+        q1, q2, w1, w2 = n1, n2, v1, v2
+    return (q1, q2, w1, w2, current, integral, torque_sum / substeps, voltage_sum / substeps,
+            saturated, electrical, copper, back_emf, motor_shaft, joint)
 
 
 def with_rotor_inertia(parameters: RobotParameters, actuator: ActuatorParameters
@@ -89,55 +156,19 @@ class ServoPlant:
         """Integrate over one period (s) with the hip velocity command (rad/s) held."""
         if not period > 0.0:
             raise ParameterError(f'plant time step must be positive, got {period} s')
-        motor = self.actuator.motor
-        gearbox = self.actuator.gearbox
-        gains = self.actuator.servo
-        ratio = gearbox.ratio
-        kt = motor.torque_constant
-        servo = self.servo
-        ledger = self.ledger
-        model = self.model
-        substeps = self.actuator.substeps
-        h = period / substeps
-        state = self.state
-        current = self.current
-        start_current = current
-        torque_sum = voltage_sum = 0.0
-        saturated = False
-        for _ in range(substeps):
-            error = velocity_command - state.q2_dot
-            voltage, clipped, integrating = servo.output(error)
-            saturated = saturated or clipped
-            speed = ratio * state.q2_dot
-            # Predicted hip acceleration: V and phi' vary linearly over the substep.
-            _, alpha = model.forward_dynamics(state, gearbox.joint_torque(kt * current, speed))
-            rate = 0.0
-            if not clipped and servo.enabled:
-                end = voltage + h * (gains.ki * error - gains.kp * alpha)
-                end = max(-gains.voltage_limit, min(gains.voltage_limit, end))
-                rate = (end - voltage) / h
-            step = current_step(motor, current, voltage, speed, h, voltage_rate=rate,
-                                motor_acceleration=ratio * alpha)
-            motor_torque = kt * step.mean
-            joint_torque = gearbox.joint_torque(motor_torque, speed + 0.5 * h * ratio * alpha)
-            new_state = rk4_step(model, state, joint_torque, h)
-            travel = new_state.q2 - state.q2
-            if integrating:
-                servo.integral += velocity_command * h - travel
-            ledger.electrical += step.supply_energy
-            ledger.copper += step.copper_energy
-            ledger.back_emf += step.back_emf_energy
-            ledger.motor_shaft += motor_torque * ratio * travel
-            ledger.joint += joint_torque * travel
-            torque_sum += joint_torque
-            voltage_sum += voltage + 0.5 * h * rate
-            current = step.end
-            state = new_state
-        self.state = state
-        self.current = ledger.current = current
-        return PeriodRecord(hip_torque=torque_sum / substeps, voltage=voltage_sum / substeps,
-                            current=start_current, saturated=saturated,
-                            safe_state=not servo.enabled)
+        actuator, servo, ledger = self.actuator, self.servo, self.ledger
+        start_current = self.current
+        (q1, q2, w1, w2, self.current, servo.integral, hip_torque, voltage, saturated,
+         ledger.electrical, ledger.copper, ledger.back_emf, ledger.motor_shaft,
+         ledger.joint) = servo_period(
+            self.model.constants, actuator.motor.as_tuple(), actuator.gearbox.as_tuple(),
+            actuator.servo.as_tuple(), servo.enabled, *self.state, self.current,
+            servo.integral, velocity_command, period, actuator.substeps, ledger.electrical,
+            ledger.copper, ledger.back_emf, ledger.motor_shaft, ledger.joint)
+        self.state = JointState(q1, q2, w1, w2)
+        ledger.current = self.current
+        return PeriodRecord(hip_torque=hip_torque, voltage=voltage, current=start_current,
+                            saturated=saturated, safe_state=not servo.enabled)
 
     def switch_off(self) -> None:
         """Safe state behind the servo: servo off, 0 V on the motor (not zero torque: the

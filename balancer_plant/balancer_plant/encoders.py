@@ -15,6 +15,16 @@ from dataclasses import dataclass, field, replace
 
 from balancer_plant.checks import check_number
 from balancer_plant.errors import ParameterError
+from balancer_plant.jit import jitable
+
+
+@jitable
+def encoder_reading(angle: float, bias: float, resolution: float) -> float:
+    """The angle (rad) an encoder reports: the nearest count of ``angle + bias`` times the
+    angle of one count ``resolution`` (rad), or ``angle + bias`` when ``resolution`` is 0."""
+    if resolution == 0.0:
+        return angle + bias
+    return math.floor((angle + bias) / resolution + 0.5) * resolution
 
 
 @dataclass(frozen=True)
@@ -69,9 +79,7 @@ class Encoder:
 
     def read(self, angle: float) -> float:
         """The joint angle (rad) the encoder reports for a true joint angle (rad)."""
-        if self.counts_per_rev is None:
-            return angle + self.bias
-        return self.counts(angle) * self.resolution
+        return encoder_reading(angle, self.bias, self.resolution)
 
     def with_bias(self, bias: float) -> Encoder:
         """The same encoder with another zero bias (rad)."""

@@ -14,9 +14,13 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
+import numpy as np
+import numpy.typing as npt
+
 from balancer_plant.checks import check_number
 from balancer_plant.errors import ParameterError
-from balancer_plant.watchdog import CommandWatchdog, watchdog_steps
+from balancer_plant.jit import jitable
+from balancer_plant.watchdog import CommandWatchdog, watchdog_observe, watchdog_steps
 
 T = TypeVar('T')
 
@@ -96,6 +100,56 @@ class LinkFaults(Generic[T]):
                 'pending': self.pending}
 
 
+IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
+
+LINK_K, LINK_HEAD, LINK_SIZE, LINK_HELD_STEP, LINK_LATE, LINK_MISSING = range(6)
+LINK_NEWEST, LINK_SEEN_AT, LINK_TRIPPED_AT, LINK_DROPPED = range(6, 10)
+"""Slots of :class:`CommandLink`'s integer state (-1 standing for None)."""
+LINK_SLOTS = 10
+
+
+def link_draws(parameters: LinkParameters, count: int) -> FloatArray:
+    """The first ``count`` loss draws of a link's seed, one per message (as :class:`LinkFaults`
+    and :class:`CommandLink` draw them)."""
+    generator = random.Random(parameters.seed)
+    return np.array([generator.random() for _ in range(count)], dtype=np.float64)
+
+
+@jitable
+def link_transfer(ints: IntArray, steps: IntArray, values: FloatArray, held: float,
+                  command: float, draw: float, loss: float, delay_ns: int, period_ns: int,
+                  limit: int) -> float:
+    """One period of :class:`CommandLink`: send ``command`` (lost if ``draw < loss``), deliver
+    what is due (a first-in-first-out ring in ``steps``/``values``), count late and missing
+    commands, observe the watchdog; returns the command the plant integrates with."""
+    k = ints[LINK_K]
+    now = k * period_ns
+    capacity = len(steps)
+    if not draw < loss:
+        tail = (ints[LINK_HEAD] + ints[LINK_SIZE]) % capacity
+        steps[tail] = k
+        values[tail] = command
+        ints[LINK_SIZE] += 1
+    else:
+        ints[LINK_DROPPED] += 1
+    while ints[LINK_SIZE] > 0 and steps[ints[LINK_HEAD]] * period_ns + delay_ns <= now:
+        head = ints[LINK_HEAD]
+        if steps[head] < k:
+            ints[LINK_LATE] += 1
+        ints[LINK_HELD_STEP] = steps[head]
+        held = values[head]
+        ints[LINK_HEAD] = (head + 1) % capacity
+        ints[LINK_SIZE] -= 1
+    if ints[LINK_HELD_STEP] != k:
+        ints[LINK_MISSING] += 1
+    ints[LINK_NEWEST], ints[LINK_SEEN_AT], ints[LINK_TRIPPED_AT] = watchdog_observe(
+        ints[LINK_NEWEST], ints[LINK_SEEN_AT], ints[LINK_TRIPPED_AT], k, ints[LINK_HELD_STEP],
+        limit)
+    ints[LINK_K] = k + 1
+    return held
+
+
 class CommandLink:
     """Offline: what the real-time plant node gets through the link, period by period.
 
@@ -105,38 +159,59 @@ class CommandLink:
     plant's /clock reaches its stamp plus d, just before the plant integrates that step). As in
     the plant node, a step integrated without its own command is *missing* (the last command is
     held; before any, the hold command), a command that arrives after its step was integrated
-    is *late*, and the command watchdog puts the actuator in its safe state after ``watchdog`` s
-    (sim time) without a fresh command.
+    is *late*, and the command watchdog (:class:`~balancer_plant.watchdog.CommandWatchdog`'s
+    rule) puts the actuator in its safe state after ``watchdog`` s (sim time) without a fresh
+    command. The state is plain arrays and the step is :func:`link_transfer`, which the
+    compiled simulator loop calls too; the loss draws are :func:`link_draws`'.
     """
 
     def __init__(self, parameters: LinkParameters, period: float, hold: float,
                  watchdog: float) -> None:
-        self.faults: LinkFaults[tuple[int, float]] = LinkFaults(parameters)
+        self.parameters = parameters
         self.period_ns = round(period * 1e9)
+        self.delay_ns = round(parameters.delay * 1e9)
         self.held = hold
-        self.held_step: int | None = None
-        self.k = 0
-        self.late = 0
-        self.missing = 0
-        self.watchdog = CommandWatchdog()
+        self.ints = np.zeros(LINK_SLOTS, dtype=np.int64)
+        self.ints[[LINK_HELD_STEP, LINK_NEWEST, LINK_TRIPPED_AT]] = -1
+        capacity = self.delay_ns // max(self.period_ns, 1) + 3
+        self.steps = np.zeros(capacity, dtype=np.int64)
+        self.values = np.zeros(capacity, dtype=np.float64)
+        self._random = random.Random(parameters.seed)
         self.watchdog_limit = watchdog_steps(watchdog, period)
         self.watchdog_seconds = watchdog
 
     def transfer(self, command: float) -> float:
         """Send this period's command; the command the plant integrates this period with."""
-        k = self.k
-        self.faults.send(k * self.period_ns, (k, command))
-        for step, value in self.faults.deliver(k * self.period_ns):
-            if step < k:
-                self.late += 1
-            self.held_step, self.held = step, value
-        if self.held_step != k:
-            self.missing += 1
-        self.watchdog.observe(k, self.held_step, self.watchdog_limit)
-        self.k = k + 1
+        self.held = float(link_transfer(self.ints, self.steps, self.values, self.held, command,
+                                        self._random.random(), self.parameters.loss,
+                                        self.delay_ns, self.period_ns, self.watchdog_limit))
         return self.held
+
+    @property
+    def late(self) -> int:
+        """Commands delivered after the step they answer."""
+        return int(self.ints[LINK_LATE])
+
+    @property
+    def dropped(self) -> int:
+        """Commands the link lost."""
+        return int(self.ints[LINK_DROPPED])
+
+    @property
+    def missing(self) -> int:
+        """Steps integrated without their own command."""
+        return int(self.ints[LINK_MISSING])
+
+    @property
+    def watchdog(self) -> CommandWatchdog:
+        """The watchdog's state as a :class:`CommandWatchdog` (for its reason text)."""
+        dog = CommandWatchdog()
+        dog.newest, dog.seen_at = int(self.ints[LINK_NEWEST]), int(self.ints[LINK_SEEN_AT])
+        tripped = int(self.ints[LINK_TRIPPED_AT])
+        dog.tripped_at = None if tripped < 0 else tripped
+        return dog
 
     @property
     def tripped(self) -> bool:
         """Whether the watchdog has put the actuator in its safe state."""
-        return self.watchdog.tripped
+        return bool(self.ints[LINK_TRIPPED_AT] >= 0)

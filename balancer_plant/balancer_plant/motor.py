@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from balancer_plant.checks import check_number
 from balancer_plant.errors import ParameterError
+from balancer_plant.jit import jitable
 
 RPM_PER_V_TO_RAD_PER_S_PER_V = 2.0 * math.pi / 60.0
 """A speed constant in rpm/V times this is in (rad/s)/V."""
@@ -55,6 +56,29 @@ class MotorParameters:
         """L / R (s), about 56 us for Table 2."""
         return self.inductance / self.resistance
 
+    def as_tuple(self) -> tuple[float, float, float, float]:
+        """(R, K_e, L/R, K_t): what :func:`current_step_terms` and the servo plant use."""
+        return (self.resistance, self.back_emf_constant, self.electrical_time_constant,
+                self.torque_constant)
+
+
+@jitable
+def gearbox_joint_torque(ratio: float, efficiency: float, creep_speed: float,
+                         motor_torque: float, motor_speed: float) -> float:
+    """Torque at the joint for a motor torque T; the loss always opposes the power flow.
+
+    Motor driving the load (T phi' > 0): ratio * efficiency * T. Load back-driving the
+    motor: ratio * T / efficiency (the joint supplies the loss too). Between, within
+    +-creep_speed, the factor blends linearly through 1, so the torque is continuous.
+    """
+    speed = motor_speed if motor_torque >= 0.0 else -motor_speed
+    blend = min(abs(speed) / creep_speed, 1.0)
+    if speed >= 0.0:
+        factor = 1.0 - (1.0 - efficiency) * blend
+    else:
+        factor = 1.0 + (1.0 / efficiency - 1.0) * blend
+    return ratio * factor * motor_torque
+
 
 @dataclass(frozen=True)
 class GearboxParameters:
@@ -75,19 +99,13 @@ class GearboxParameters:
                      exclusive_minimum=True, unit='rad/s')
 
     def joint_torque(self, motor_torque: float, motor_speed: float) -> float:
-        """Torque at the joint for a motor torque T; the loss always opposes the power flow.
+        """Torque at the joint for a motor torque T (:func:`gearbox_joint_torque`)."""
+        return gearbox_joint_torque(self.ratio, self.efficiency, self.creep_speed, motor_torque,
+                                    motor_speed)
 
-        Motor driving the load (T phi' > 0): ratio * efficiency * T. Load back-driving the
-        motor: ratio * T / efficiency (the joint supplies the loss too). Between, within
-        +-creep_speed, the factor blends linearly through 1, so the torque is continuous.
-        """
-        speed = motor_speed if motor_torque >= 0.0 else -motor_speed
-        blend = min(abs(speed) / self.creep_speed, 1.0)
-        if speed >= 0.0:
-            factor = 1.0 - (1.0 - self.efficiency) * blend
-        else:
-            factor = 1.0 + (1.0 / self.efficiency - 1.0) * blend
-        return self.ratio * factor * motor_torque
+    def as_tuple(self) -> tuple[float, float, float]:
+        """(ratio, efficiency, creep_speed), for the compiled simulator loop."""
+        return self.ratio, self.efficiency, self.creep_speed
 
     def motor_torque(self, joint_torque: float, motor_speed: float) -> float:
         """The motor torque that gives ``joint_torque`` at this speed (inverse of joint_torque)."""
@@ -111,6 +129,10 @@ class ServoParameters:
         check_number('servo.ki', self.ki, minimum=0.0)
         check_number('servo.voltage_limit', self.voltage_limit, minimum=0.0,
                      exclusive_minimum=True, unit='V')
+
+    def as_tuple(self) -> tuple[float, float, float]:
+        """(kp, ki, voltage_limit), for the compiled simulator loop."""
+        return self.kp, self.ki, self.voltage_limit
 
 
 @dataclass(frozen=True)
@@ -151,7 +173,8 @@ class CurrentStep:
     """Integral of K_e phi' i (J): electrical energy converted to mechanical."""
 
 
-def _decay_integrals(x: float) -> tuple[float, float]:
+@jitable
+def decay_integrals(x: float) -> tuple[float, float]:
     """(1 - e^-x)/x and (1 - (1 + x) e^-x)/x^2: integrals of e^-t and t e^-t over [0, x] / x^k."""
     if x < 1e-4:
         return 1.0 - 0.5 * x + x * x / 6.0, 0.5 - x / 3.0 + x * x / 8.0
@@ -159,38 +182,58 @@ def _decay_integrals(x: float) -> tuple[float, float]:
     return -math.expm1(-x) / x, (-math.expm1(-x) - x * decay) / (x * x)
 
 
-def current_step(motor: MotorParameters, current: float, voltage: float, motor_speed: float,
-                 dt: float, *, voltage_rate: float = 0.0,
-                 motor_acceleration: float = 0.0) -> CurrentStep:
+@jitable
+def current_step_terms(r: float, ke: float, tau: float, current: float, voltage: float,
+                       motor_speed: float, dt: float, voltage_rate: float,
+                       motor_acceleration: float) -> tuple[float, float, float, float, float]:
     """Exact solution of eq (27)'s circuit over dt for a voltage and speed linear in time.
 
     With V = V0 + V' t and phi' = w0 + w' t the steady current i_ss = (V - K_e phi') / R is
-    c0 + c1 t, and i(t) = c0 + c1 (t - L/R) + (i0 - c0 + c1 L/R) exp(-t R / L).
+    c0 + c1 t, and i(t) = c0 + c1 (t - L/R) + (i0 - c0 + c1 L/R) exp(-t R / L). Returns the
+    fields of :class:`CurrentStep` in order (R, K_e, tau = L/R as :meth:`MotorParameters.as_tuple`).
     """
-    r = motor.resistance
-    ke = motor.back_emf_constant
-    tau = motor.electrical_time_constant
     c0 = (voltage - ke * motor_speed) / r
     c1 = (voltage_rate - ke * motor_acceleration) / r
     a = c0 - c1 * tau
     b = c1
     f = current - a
     x = dt / tau
-    e0, e1 = _decay_integrals(x)
-    e0_double, _ = _decay_integrals(2.0 * x)
+    e0, e1 = decay_integrals(x)
+    e0_double, _ = decay_integrals(2.0 * x)
+    dt_cubed = dt * dt * dt  # a product, not **: numba and CPython round powers differently
     j0 = dt * e0
     j1 = dt * dt * e1
     integral = a * dt + 0.5 * b * dt * dt + f * j0
-    moment = 0.5 * a * dt * dt + b * dt ** 3 / 3.0 + f * j1
-    square = (a * a * dt + a * b * dt * dt + b * b * dt ** 3 / 3.0
+    moment = 0.5 * a * dt * dt + b * dt_cubed / 3.0 + f * j1
+    square = (a * a * dt + a * b * dt * dt + b * b * dt_cubed / 3.0
               + 2.0 * f * (a * j0 + b * j1) + f * f * dt * e0_double)
-    return CurrentStep(
-        end=a + b * dt + f * math.exp(-x),
-        mean=integral / dt,
-        supply_energy=voltage * integral + voltage_rate * moment,
-        copper_energy=r * square,
-        back_emf_energy=ke * (motor_speed * integral + motor_acceleration * moment),
-    )
+    return (a + b * dt + f * math.exp(-x), integral / dt,
+            voltage * integral + voltage_rate * moment, r * square,
+            ke * (motor_speed * integral + motor_acceleration * moment))
+
+
+def current_step(motor: MotorParameters, current: float, voltage: float, motor_speed: float,
+                 dt: float, *, voltage_rate: float = 0.0,
+                 motor_acceleration: float = 0.0) -> CurrentStep:
+    """:func:`current_step_terms` for a motor, as a :class:`CurrentStep`."""
+    r, ke, tau, _ = motor.as_tuple()
+    return CurrentStep(*current_step_terms(r, ke, tau, current, voltage, motor_speed, dt,
+                                           voltage_rate, motor_acceleration))
+
+
+@jitable
+def pi_servo_output(enabled: bool, kp: float, ki: float, voltage_limit: float,
+                    integral: float, error: float) -> tuple[float, bool, bool]:
+    """V = sat(kp e + ki z): the voltage, whether it saturated, whether z integrates (clamping
+    anti-windup: not while saturated by an error that drives it further); 0 V once off."""
+    if not enabled:
+        return 0.0, False, False
+    demand = kp * error + ki * integral
+    if demand > voltage_limit:
+        return voltage_limit, True, error < 0.0
+    if demand < -voltage_limit:
+        return -voltage_limit, True, error > 0.0
+    return demand, False, True
 
 
 class PiVelocityServo:
@@ -209,15 +252,8 @@ class PiVelocityServo:
 
     def output(self, error: float) -> tuple[float, bool, bool]:
         """Voltage for a velocity error (rad/s); whether it saturated; whether z integrates."""
-        if not self.enabled:
-            return 0.0, False, False
         p = self.parameters
-        demand = p.kp * error + p.ki * self.integral
-        if demand > p.voltage_limit:
-            return p.voltage_limit, True, error < 0.0
-        if demand < -p.voltage_limit:
-            return -p.voltage_limit, True, error > 0.0
-        return demand, False, True
+        return pi_servo_output(self.enabled, p.kp, p.ki, p.voltage_limit, self.integral, error)
 
     def switch_off(self) -> None:
         """Servo off: the drive puts 0 V on the motor from now on (its windings shorted through

@@ -9,6 +9,12 @@ the hip velocity, that keeps the hip as it was at t_0).
 Offline, an optional :class:`~balancer_plant.link_faults.CommandLink` in front generalises the
 delay: link delay and loss as the real-time plant node sees them, with its command watchdog,
 which switches the plant to its safe state (``switch_off``).
+
+Beyond the paper, for an ideal torque source only (the robustness benchmark's actuator model):
+a first-order torque response ``torque_response`` K, tau = tau_prev + K (tau_des - tau_prev)
+each period (tau_prev starts at the hold torque), and then seeded Gaussian torque noise
+(:class:`~balancer_plant.noise.TorqueNoise`). Order each period: link -> one-period delay ->
+torque response -> torque noise -> the plant (a switched-off torque source applies zero).
 """
 
 from __future__ import annotations
@@ -17,9 +23,17 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from balancer_plant.errors import ParameterError
+from balancer_plant.jit import jitable
 from balancer_plant.link_faults import CommandLink
 from balancer_plant.model import JointState, RobotModel
+from balancer_plant.noise import TorqueNoise, check_torque_response
 from balancer_plant.plant import TorquePlant
+
+
+@jitable
+def torque_lag(previous: float, desired: float, response: float) -> float:
+    """The first-order torque response: tau = tau_prev + K (tau_des - tau_prev), 0 < K <= 1."""
+    return previous + response * (desired - previous)
 
 
 @dataclass(frozen=True)
@@ -98,13 +112,25 @@ class PlantStage:
     """A driven plant behind an optional one-period computation delay (Sect. 7.2 i)."""
 
     def __init__(self, plant: DrivenPlant, *, delay: bool = False,
-                 link: CommandLink | None = None) -> None:
+                 link: CommandLink | None = None, torque_response: float | None = None,
+                 torque_noise: TorqueNoise | None = None) -> None:
         self.plant = plant
         self.delay = delay
         self.link = link
+        self.torque_response = (None if torque_response is None
+                                else check_torque_response(torque_response))
+        self.torque_noise = torque_noise
+        if (torque_response is not None or torque_noise is not None) and not isinstance(
+                plant, TorqueSource):
+            raise ParameterError('torque_response and torque_noise act on a torque command: '
+                                 'they need the ideal torque source, not the servo actuator')
         self.switched_off = False
         """Whether the actuator is in its safe state (latched)."""
-        self._pending = plant.hold_command() if delay else 0.0
+        self.pending = plant.hold_command() if delay else 0.0
+        """The command that takes effect next period under the delay (the hold command first)."""
+        self.applied = plant.hold_command() if torque_response is not None else 0.0
+        """tau_prev of the torque response (N m): the torque the response last gave."""
+        self._noise = torque_noise.generator() if torque_noise is not None else None
 
     @property
     def model(self) -> RobotModel:
@@ -125,7 +151,11 @@ class PlantStage:
             if self.link.tripped and not self.switched_off:
                 self.switch_off()
         if self.delay:
-            command, self._pending = self._pending, command
+            command, self.pending = self.pending, command
+        if self.torque_response is not None:
+            self.applied = command = torque_lag(self.applied, command, self.torque_response)
+        if self._noise is not None and self.torque_noise is not None:
+            command = command + float(self._noise.standard_normal() * self.torque_noise.sigma)
         return self.plant.advance(command, period)
 
     def switch_off(self) -> None:

@@ -12,6 +12,7 @@ Python, no rclpy; the plant node and the offline simulator's CommandLink both us
 from __future__ import annotations
 
 from balancer_plant.checks import check_number
+from balancer_plant.jit import jitable
 
 COMMAND_WATCHDOG = 0.05
 """Default bound (s of sim time without a fresh command): 50 periods at 1 kHz. The longest run of
@@ -33,6 +34,20 @@ def watchdog_steps(seconds: float, period: float) -> int:
     """The watchdog bound in whole plant steps: ``seconds`` rounded to periods, at least one."""
     check_number('command_watchdog', seconds, minimum=0.0, exclusive_minimum=True, unit='s')
     return max(1, round(seconds / period))
+
+
+@jitable
+def watchdog_observe(newest: int, seen_at: int, tripped_at: int, k: int, command_step: int,
+                     limit: int) -> tuple[int, int, int]:
+    """:meth:`CommandWatchdog.observe` on plain integers, -1 standing for None: the new
+    (newest, seen_at, tripped_at)."""
+    if tripped_at >= 0:
+        return newest, seen_at, tripped_at
+    if command_step > newest:
+        return command_step, k, tripped_at
+    if k - seen_at > limit:
+        return newest, seen_at, k
+    return newest, seen_at, tripped_at
 
 
 class CommandWatchdog:
@@ -61,14 +76,11 @@ class CommandWatchdog:
     def observe(self, k: int, command_step: int | None, limit: int) -> bool:
         """Called before plant step ``k`` is integrated, with the step of the newest command the
         plant holds (None before any); True from the step at which it trips on."""
-        if self.tripped_at is not None:
-            return True
-        if command_step is not None and command_step > self.newest:
-            self.newest, self.seen_at = command_step, k
-        elif k - self.seen_at > limit:
-            self.tripped_at = k
-            return True
-        return False
+        self.newest, self.seen_at, tripped_at = watchdog_observe(
+            self.newest, self.seen_at, -1 if self.tripped_at is None else self.tripped_at, k,
+            -1 if command_step is None else command_step, limit)
+        self.tripped_at = None if tripped_at < 0 else tripped_at
+        return self.tripped_at is not None
 
     def reason(self, period: float, seconds: float) -> str:
         """Why it tripped, for /plant_status and the log ('' while it has not)."""

@@ -34,14 +34,58 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
+
 from balancer_control.controllers.angular_momentum import POLE, AngularMomentumController
-from balancer_control.controllers.base import ParameterSpec
+from balancer_control.controllers.base import (
+    LAW_ANGULAR_MOMENTUM_INTEGRAL,
+    LAW_STATE_SLOTS,
+    CompiledLaw,
+    ParameterSpec,
+)
+from balancer_plant.dynamics import Constants, com_x, gravity_torque_hip, mass_matrix
+from balancer_plant.jit import jitable
 from balancer_plant.model import JointState, RobotModel
+
+ObserverState = tuple[float, float, float, float, float, float, float, float, float]
+"""(started, p0_1, p0_2, integral_1, integral_2, rate_1, rate_2, r1, r2): the momentum
+observer's state (started 0.0 before the first step, 1.0 after)."""
 
 OBSERVER_RATIO = ParameterSpec(
     name='observer_ratio', default=1.0, unit='1', minimum=0.0, maximum=100.0,
     exclusive_minimum=True,
     description='the momentum observer\'s two poles sit at -observer_ratio * pole')
+
+
+@jitable
+def momentum_observer_step(k: Constants, ko: float, ts: float, observer: ObserverState,
+                           last_torque: float, q1: float, q2: float, w1: float, w2: float
+                           ) -> ObserverState:
+    """Advance r = ko (p - p0 - integral of (p'_model + r)) by one period, per joint.
+
+    p = H(q2) q' (p1 = L of eq 4) and p'_model = (-c g X, -c3 sin q2 (q1'^2 + q1' q2') - tau_g)
+    with the controller's model ``k``. The integral is trapezoidal in the state-dependent part
+    of p', and takes the hip torque ``last_torque`` as held over the period (it was).
+    """
+    started, p01, p02, i1, i2, m1, m2, r1, r2 = observer
+    h11, h12, h22 = mass_matrix(k, q2)
+    momentum1 = h11 * w1 + h12 * w2
+    momentum2 = h12 * w1 + h22 * w2
+    rate1 = -k[0] * k[6] * com_x(k, q1, q2)
+    rate2 = -k[3] * math.sin(q2) * (w1 * w1 + w1 * w2) - gravity_torque_hip(k, q1, q2)
+    if started == 0.0:
+        return 1.0, momentum1, momentum2, i1, i2, rate1, rate2, r1, r2
+    i1 = i1 + ts * (0.5 * (m1 + rate1) + r1)
+    i2 = i2 + ts * (0.5 * (m2 + rate2) + last_torque + r2)
+    return (started, p01, p02, i1, i2, rate1, rate2, ko * (momentum1 - p01 - i1),
+            ko * (momentum2 - p02 - i2))
+
+
+@jitable
+def integral_hip_term(spring_and_gravity: float, kd: float, r1: float, r2: float) -> float:
+    """Eq (12)'s spring and tau_g, with kd r1 (the L' correction) and -r2 (tau_g's) added."""
+    return spring_and_gravity - r2 + kd * r1
 
 
 class AngularMomentumIntegralController(AngularMomentumController):
@@ -58,62 +102,60 @@ class AngularMomentumIntegralController(AngularMomentumController):
 
     def reset(self) -> None:
         """Forget the disturbance estimates (they restart from zero at the next step)."""
-        self.disturbance: tuple[float, float] = (0.0, 0.0)
-        self._momentum0: tuple[float, float] | None = None
-        self._integral = (0.0, 0.0)
-        self._last_rate = (0.0, 0.0)
+        self.observer: ObserverState = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self._last_torque = 0.0
+
+    @property
+    def disturbance(self) -> tuple[float, float]:
+        """(r1, r2): the estimates of the foot and hip momentum-rate errors (N m)."""
+        return self.observer[7], self.observer[8]
 
     @property
     def observer_gain(self) -> float:
         """ko (1/s): the observer's poles are at -ko."""
         return self.params['pole'] * self.params['observer_ratio']
 
-    def _model_momentum_rate(self, state: JointState) -> tuple[float, float]:
-        """p' predicted by the controller's model, less the hip torque (no disturbance)."""
-        model = self.model
-        k = model.k
-        w1, w2 = state.q1_dot, state.q2_dot
-        gravity_foot = -k.c * k.g * model.com_x(state.q1, state.q2)
-        hip = (-k.c3 * math.sin(state.q2) * (w1 * w1 + w1 * w2)
-               - model.gravity_torque_hip(state.q1, state.q2))
-        return gravity_foot, hip
-
-    def _generalised_momentum(self, state: JointState) -> tuple[float, float]:
-        """p = H(q2) q' with the controller's model (p1 = L of eq 4)."""
-        h11, h12, h22 = self.model.mass_matrix(state.q2)
-        return (h11 * state.q1_dot + h12 * state.q2_dot,
-                h12 * state.q1_dot + h22 * state.q2_dot)
-
-    def _update_observer(self, state: JointState) -> None:
-        """Advance r = ko (p - p0 - integral of (p'_model + r)) by one period, per joint.
-
-        The integral is trapezoidal in the state-dependent part of p', and takes the hip torque
-        as held over the period (it was).
-        """
-        momentum = self._generalised_momentum(state)
-        rate = self._model_momentum_rate(state)
-        if self._momentum0 is None:
-            self._momentum0 = momentum
-        else:
-            ko, ts = self.observer_gain, self.period
-            (i1, i2), (m1, m2), (r1, r2) = self._integral, self._last_rate, self.disturbance
-            self._integral = (i1 + ts * (0.5 * (m1 + rate[0]) + r1),
-                              i2 + ts * (0.5 * (m2 + rate[1]) + self._last_torque + r2))
-            self.disturbance = (ko * (momentum[0] - self._momentum0[0] - self._integral[0]),
-                                ko * (momentum[1] - self._momentum0[1] - self._integral[1]))
-        self._last_rate = rate
-
     def torque(self, state: JointState) -> float:
         """Eq (12) with L' and tau_g corrected by the observer's estimates."""
-        self._update_observer(state)
+        self.observer = momentum_observer_step(self.model.constants, self.observer_gain,
+                                               self.period, self.observer, self._last_torque,
+                                               *state)
         self._last_torque = super().torque(state)
         return self._last_torque
 
     def _hip_term(self, state: JointState) -> float:
         """Eq (12)'s spring and tau_g, with kd r1 (the L' correction) and -r2 (tau_g's) added."""
         foot, hip = self.disturbance
-        return super()._hip_term(state) - hip + self.kd * foot
+        return integral_hip_term(super()._hip_term(state), self.kd, foot, hip)
+
+    @classmethod
+    def has_compiled_law(cls) -> bool:
+        """True unless a subclass changes the law."""
+        return cls._uses(AngularMomentumIntegralController, 'torque', '_hip_term',
+                         'compiled_law', 'law_state', 'load_law_state')
+
+    def compiled_law(self) -> CompiledLaw | None:
+        """Eq (12)'s gains with ko; the observer's state goes in :meth:`law_state`."""
+        self.require_reference()
+        if not self.has_compiled_law():
+            return None
+        return CompiledLaw(LAW_ANGULAR_MOMENTUM_INTEGRAL, (self.kp, self.kd, self.kdd, self.ks,
+                                                           self.l_ref, self.q2d,
+                                                           self.observer_gain, 0.0))
+
+    def law_state(self) -> npt.NDArray[np.float64]:
+        """The observer's state and the last torque, as the compiled loop keeps them."""
+        state = np.zeros(LAW_STATE_SLOTS)
+        state[:9] = self.observer
+        state[9] = self._last_torque
+        return state
+
+    def load_law_state(self, state: npt.NDArray[np.float64]) -> None:
+        """Take back the state the compiled loop left (:meth:`law_state`'s layout)."""
+        values = state.tolist()
+        self.observer = (values[0], values[1], values[2], values[3], values[4], values[5],
+                         values[6], values[7], values[8])
+        self._last_torque = values[9]
 
     def report(self) -> dict[str, float]:
         """The base report plus the disturbance estimates."""

@@ -15,6 +15,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
+import numpy as np
+import numpy.typing as npt
+
 from balancer_plant.errors import ParameterError, TargetError
 from balancer_plant.model import JointState, RobotModel
 from balancer_plant.parameters import Param
@@ -62,6 +65,16 @@ tau_g^d, 0)."""
 LAW_LINEAR = 3
 """Compiled law: tau = tau_eq - K x~ (:func:`~balancer_control.controllers.linear_feedback.
 linear_feedback_torque`); params (tau_eq, K1, K2, K3, K4, q1d, q2d, 0)."""
+
+LAW_GRIZZLE = 4
+"""Compiled law: Grizzle et al.'s (:mod:`balancer_control.controllers.grizzle`); params (pole,
+K, r0, r1, r2, r3, b at the target, 0)."""
+LAW_ANGULAR_MOMENTUM_INTEGRAL = 5
+"""Compiled law: eq (12) with the momentum observer
+(:mod:`balancer_control.controllers.angular_momentum_integral`); params (kp, kd, kdd, ks, L_d,
+q2d, ko, 0), with the observer's state in the loop (:data:`LAW_STATE_SLOTS`)."""
+LAW_STATE_SLOTS = 10
+"""Length of a compiled law's internal state array (the integral controller's observer)."""
 
 LawParameters = tuple[float, float, float, float, float, float, float, float]
 """The eight numbers a compiled law takes (unused ones zero)."""
@@ -138,6 +151,14 @@ class Controller(ABC):
         :meth:`torque` computes, by calling the same scalar functions.
         """
         return None
+
+    def law_state(self) -> npt.NDArray[np.float64]:
+        """The compiled law's internal state (:data:`LAW_STATE_SLOTS` numbers; zeros for a
+        stateless law), as the compiled loop starts from it."""
+        return np.zeros(LAW_STATE_SLOTS)
+
+    def load_law_state(self, state: npt.NDArray[np.float64]) -> None:  # noqa: B027 - a hook
+        """Take back the compiled loop's law state (stateless laws have none)."""
 
     @classmethod
     def _uses(cls, owner: type, *names: str) -> bool:

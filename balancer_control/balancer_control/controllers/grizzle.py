@@ -17,9 +17,18 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from balancer_control.controllers.base import Controller, ParameterSpec, Reference, pole_spec
+from balancer_control.controllers.base import (
+    LAW_GRIZZLE,
+    CompiledLaw,
+    Controller,
+    ParameterSpec,
+    Reference,
+    pole_spec,
+)
 from balancer_control.gains import balance_coefficients
+from balancer_plant.dynamics import Constants, forward_dynamics, mass_matrix
 from balancer_plant.errors import BalancerError
+from balancer_plant.jit import jitable
 from balancer_plant.model import JointState, RobotModel
 
 SINGULARITY_FRACTION = 0.1
@@ -35,8 +44,13 @@ class ControllerSingularityError(BalancerError, ArithmeticError):
 
 def gamma_offset(model: RobotModel, q2: float) -> float:
     """Gamma(q2) = integral of H12/H11 from 0 to q2, so that d(q1 + Gamma)/dt = L / H11 (eq 4)."""
-    k = model.k
-    big_a, big_b = k.c1 + k.c2, 2.0 * k.c3
+    return gamma(model.constants, q2)
+
+
+@jitable
+def gamma(k: Constants, q2: float) -> float:
+    """:func:`gamma_offset` for the constants ``k`` (c1 = k[1], c2 = k[2], c3 = k[3])."""
+    big_a, big_b = k[1] + k[2], 2.0 * k[3]
     root = math.sqrt(big_a * big_a - big_b * big_b)
     turns = round(q2 / (2.0 * math.pi))
     x = q2 - 2.0 * math.pi * turns
@@ -45,8 +59,58 @@ def gamma_offset(model: RobotModel, q2: float) -> float:
         inner = math.copysign(0.5 * math.pi, x)
     else:
         inner = math.atan(math.sqrt((big_a - big_b) / (big_a + big_b)) * math.tan(half))
-    per_turn = math.pi + (k.c2 - k.c1) * math.pi / root
-    return half + (k.c2 - k.c1) / root * inner + turns * per_turn
+    per_turn = math.pi + (k[2] - k[1]) * math.pi / root
+    return half + (k[2] - k[1]) / root * inner + turns * per_turn
+
+
+@jitable
+def grizzle_output(k: Constants, big_k: float, r0: float, r1: float, r2: float, q1: float,
+                   q2: float, w1: float, w2: float
+                   ) -> tuple[float, float, float, float, float]:
+    """y, y', y'' (reference part r removed), and A3, b of the third derivative of y,
+    A3 + b tau, at the state (docs/comparison.md)."""
+    g = k[6]
+    c3, c4, c5 = k[3], k[4], k[5]
+    h11, h12, h22 = mass_matrix(k, q2)
+    det = h11 * h22 - h12 * h12
+    h11_squared = h11 * h11  # products, not **: numba and CPython round powers differently
+    h11_cubed = h11_squared * h11
+    s1, s12, s2 = math.sin(q1), math.sin(q1 + q2), math.sin(q2)
+    cos1, cos12, cos2 = math.cos(q1), math.cos(q1 + q2), math.cos(q2)
+    w12 = w1 + w2
+    big_l = h11 * w1 + h12 * w2
+    g1 = g * (c4 * cos1 + c5 * cos12)
+    y0 = big_l + big_k * (q1 + gamma(k, q2))
+    y1 = -g1 + big_k * big_l / h11
+    y2 = (g * (c4 * s1 * w1 + c5 * s12 * w12)
+          + big_k * (-g1 / h11 + 2.0 * c3 * s2 * big_l * w2 / h11_squared))
+    df_dw1 = g * (c4 * s1 + c5 * s12) + 2.0 * big_k * c3 * s2 * w2 / h11
+    df_dw2 = g * c5 * s12 + 2.0 * big_k * c3 * s2 * (h12 * w2 + big_l) / h11_squared
+    df_dq1 = (g * (c4 * cos1 * w1 + c5 * cos12 * w12)
+              + big_k * g * (c4 * s1 + c5 * s12) / h11)
+    df_dq2 = g * c5 * cos12 * w12 + big_k * (
+        g * c5 * s12 / h11 - 2.0 * c3 * s2 * g1 / h11_squared
+        + 2.0 * c3 * w2 * ((cos2 * big_l - c3 * s2 * s2 * (2.0 * w1 + w2)) / h11_squared
+                           + 4.0 * c3 * s2 * s2 * big_l / h11_cubed))
+    a1, a2 = forward_dynamics(k, q1, q2, w1, w2, 0.0)
+    a3 = df_dq1 * w1 + df_dq2 * w2 + df_dw1 * a1 + df_dw2 * a2
+    b = (-df_dw1 * h12 + df_dw2 * h11) / det
+    return y0 - r0, y1 - r1, y2 - r2, a3, b
+
+
+@jitable
+def grizzle_singular(b: float, b_target: float) -> bool:
+    """Whether |b| is below SINGULARITY_FRACTION of its value at the target (or changed sign)."""
+    return b * b_target <= 0.0 or abs(b) < SINGULARITY_FRACTION * abs(b_target)
+
+
+@jitable
+def grizzle_torque(pole: float, y0: float, y1: float, y2: float, a3: float, b: float,
+                   r3: float) -> float:
+    """tau = (v - A3 + r3) / b with v = -3p y'' - 3p^2 y' - p^3 y (r3: the reference's third
+    derivative)."""
+    v = -3.0 * pole * y2 - 3.0 * pole * pole * y1 - pole * pole * pole * y0
+    return (v - a3 + r3) / b
 
 
 def derivatives(f: Callable[[float], float], x: float, h: float) -> tuple[float, float, float]:
@@ -106,34 +170,9 @@ class GrizzleController(Controller):
                   ld[3] + big_k * nd[3])
 
     def output(self, state: JointState) -> tuple[float, float, float, float, float]:
-        """y, y', y'' (reference removed), and A3, b of y''' = A3 + b tau, at ``state``."""
-        model, k = self.model, self.model.k
-        big_k, g = self.params['k_gain'], k.g
-        q1, q2, w1, w2 = state
-        h11, h12, h22 = model.mass_matrix(q2)
-        det = h11 * h22 - h12 * h12
-        s1, s12, s2 = math.sin(q1), math.sin(q1 + q2), math.sin(q2)
-        cos1, cos12, cos2 = math.cos(q1), math.cos(q1 + q2), math.cos(q2)
-        w12 = w1 + w2
-        big_l = h11 * w1 + h12 * w2
-        g1 = g * (k.c4 * cos1 + k.c5 * cos12)
-        y0 = big_l + big_k * (q1 + gamma_offset(model, q2))
-        y1 = -g1 + big_k * big_l / h11
-        y2 = (g * (k.c4 * s1 * w1 + k.c5 * s12 * w12)
-              + big_k * (-g1 / h11 + 2.0 * k.c3 * s2 * big_l * w2 / h11 ** 2))
-        df_dw1 = g * (k.c4 * s1 + k.c5 * s12) + 2.0 * big_k * k.c3 * s2 * w2 / h11
-        df_dw2 = g * k.c5 * s12 + 2.0 * big_k * k.c3 * s2 * (h12 * w2 + big_l) / h11 ** 2
-        df_dq1 = (g * (k.c4 * cos1 * w1 + k.c5 * cos12 * w12)
-                  + big_k * g * (k.c4 * s1 + k.c5 * s12) / h11)
-        df_dq2 = g * k.c5 * cos12 * w12 + big_k * (
-            g * k.c5 * s12 / h11 - 2.0 * k.c3 * s2 * g1 / h11 ** 2
-            + 2.0 * k.c3 * w2 * ((cos2 * big_l - k.c3 * s2 * s2 * (2.0 * w1 + w2)) / h11 ** 2
-                                 + 4.0 * k.c3 * s2 * s2 * big_l / h11 ** 3))
-        a1, a2 = model.forward_dynamics(state, 0.0)
-        a3 = df_dq1 * w1 + df_dq2 * w2 + df_dw1 * a1 + df_dw2 * a2
-        b = (-df_dw1 * h12 + df_dw2 * h11) / det
+        """y, y', y'' (reference removed), and A3, b (:func:`grizzle_output`), at ``state``."""
         r0, r1, r2, _ = self.r
-        return y0 - r0, y1 - r1, y2 - r2, a3, b
+        return grizzle_output(self.model.constants, self.params['k_gain'], r0, r1, r2, *state)
 
     def torque(self, state: JointState) -> float:
         """Input-output linearisation of y: tau = (v - A3 + r''') / b.
@@ -144,17 +183,30 @@ class GrizzleController(Controller):
         self.require_reference()
         p = self.params['pole']
         y0, y1, y2, a3, b = self.output(state)
-        if b * self.b_target <= 0.0 or abs(b) < SINGULARITY_FRACTION * abs(self.b_target):
+        if grizzle_singular(b, self.b_target):
             raise ControllerSingularityError(
                 f'{self.name}: decoupling term b = {b:.4g} (y\'\'\' = A3 + b tau) is below '
                 f'{SINGULARITY_FRACTION:g} of its value {self.b_target:.4g} at the target '
                 f'q2d = {self.q2d:.4g} rad, at q1 = {state.q1:.4g} rad, q2 = {state.q2:.4g} rad, '
                 f'L = {self.model.angular_momentum(state):.4g} kg m^2/s: the law is near its '
                 f"singularity; lower k_gain (now {self.params['k_gain']:g} N m s/rad)")
-        v = -3.0 * p * y2 - 3.0 * p * p * y1 - p ** 3 * y0
-        tau = (v - a3 + self.r[3]) / b
+        tau = grizzle_torque(p, y0, y1, y2, a3, b, self.r[3])
         self._last = {'y': y0, 'y_dot': y1, 'y_ddot': y2, 'A3': a3, 'b': b, 'torque': tau}
         return tau
+
+    @classmethod
+    def has_compiled_law(cls) -> bool:
+        """True unless a subclass changes the law."""
+        return cls._uses(GrizzleController, 'torque', 'output', 'compiled_law')
+
+    def compiled_law(self) -> CompiledLaw | None:
+        """The law with this reference's r and b at the target (None for a subclass)."""
+        self.require_reference()
+        if not self.has_compiled_law():
+            return None
+        r0, r1, r2, r3 = self.r
+        return CompiledLaw(LAW_GRIZZLE, (self.params['pole'], self.params['k_gain'], r0, r1, r2,
+                                         r3, self.b_target, 0.0))
 
     def report(self) -> dict[str, float]:
         """y, y', y'', A3, b of the last step, b at the target and the target itself."""
