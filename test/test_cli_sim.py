@@ -141,13 +141,18 @@ def test_help_explains_the_commands(tmp_path: Path) -> None:
         assert word in result.stdout
 
 
-def test_engines_give_the_same_metrics_and_compiled_refuses_imperfections(tmp_path: Path) -> None:
-    for engine in ('python', 'compiled'):
-        result = balancer_sim('run', 'crouch', '--engine', engine, '--json', f'{engine}.json',
-                              cwd=tmp_path)
-        assert result.returncode == 0, result.stderr
-    assert (json.loads((tmp_path / 'python.json').read_text())
-            == json.loads((tmp_path / 'compiled.json').read_text()))
-    refused = balancer_sim('run', 'crouch', '--imperfect', '--engine', 'compiled', cwd=tmp_path)
+def test_engines_give_the_same_metrics_perfect_and_imperfect(tmp_path: Path) -> None:
+    pytest.importorskip('numba')
+    for flags in ((), ('--imperfect', '--bias-deg', '1')):
+        for engine in ('python', 'compiled'):
+            result = balancer_sim('run', 'crouch', *flags, '--engine', engine, '--json',
+                                  f'{engine}.json', cwd=tmp_path)
+            assert result.returncode == 0, result.stderr
+        assert (json.loads((tmp_path / 'python.json').read_text())
+                == json.loads((tmp_path / 'compiled.json').read_text()))
+
+
+def test_a_bad_engine_is_refused(tmp_path: Path) -> None:
+    refused = balancer_sim('run', 'crouch', '--engine', 'fast', cwd=tmp_path)
     assert refused.returncode == 2
-    assert 'imperfections' in refused.stderr
+    assert 'engine' in refused.stderr

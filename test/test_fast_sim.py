@@ -15,6 +15,7 @@ import sys
 import textwrap
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -29,7 +30,7 @@ from balancer_control.controllers.base import Controller, Reference
 from balancer_control.controllers.grizzle import ControllerSingularityError
 from balancer_control.registry import CONTROLLERS
 from balancer_plant import jit
-from balancer_plant.errors import ParameterError
+from balancer_plant.errors import BalancerError, ParameterError
 from balancer_plant.link_faults import LinkParameters
 from balancer_plant.model import JointState
 from balancer_plant.noise import MeasurementNoise, TorqueNoise
@@ -59,14 +60,17 @@ def assert_same_trace(python: Trace, compiled: Trace) -> None:
 
 def assert_engines_agree(run: Scenario) -> Trace:
     """Both engines on ``run``; the same trace, or the same error."""
-    try:
-        python = simulate(run, engine='python')
-    except Exception as error:  # noqa: BLE001 - the compiled engine must raise the same
-        with pytest.raises(type(error)) as raised:
-            simulate(run, engine='compiled')
-        assert str(raised.value) == str(error)
+    outcomes: list[Trace | str] = []
+    for engine in ('python', 'compiled'):
+        try:
+            outcomes.append(simulate(run, engine=engine))
+        except BalancerError as error:  # the compiled engine must raise the same
+            outcomes.append(f'{type(error).__name__}: {error}')
+    python, compiled = outcomes
+    if isinstance(python, str) or isinstance(compiled, str):
+        assert compiled == python
         return Trace.allocate(0)
-    assert_same_trace(python, simulate(run, engine='compiled'))
+    assert_same_trace(python, compiled)
     return python
 
 
@@ -84,7 +88,7 @@ def test_every_scenario_and_controller(name: str, controller: str) -> None:
     run = scenario(name, controller)
     seconds = PERFECT_SECONDS if run.imperfections.perfect else IMPERFECT_SECONDS
     if name.startswith('track'):
-        seconds = 11.5 if run.imperfections.perfect else 10.5  # into the ramp
+        seconds = 10.3  # into the ramp (retargeted every sample)
     assert_engines_agree(with_sweep(run.with_overrides(duration=min(seconds, run.duration))))
 
 
@@ -121,7 +125,7 @@ def test_link_faults_and_the_watchdog(controller: str) -> None:
             assert trace.safe_state.max() == 1.0
 
 
-def noisy(run: Scenario, **changes: object) -> Scenario:
+def noisy(run: Scenario, **changes: Any) -> Scenario:
     """The scenario with its imperfections changed."""
     return replace(run, imperfections=replace(run.imperfections, **changes))
 

@@ -18,9 +18,11 @@ from balancer_bringup_scripts.scenario import Scenario, load_scenario, parse_sce
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import Trace
 from balancer_control.controllers.base import Reference
+from balancer_control.observer import HarneforsNeeObserver
 from balancer_control.registry import make_controller
 from balancer_plant.model import TABLE1_CONTROLLER, TABLE1_SIMULATOR, RobotModel
 from balancer_plant.motor import ActuatorParameters, ServoParameters
+from balancer_plant.noise import MeasurementNoise, TorqueNoise
 from balancer_plant.plant import TorquePlant
 
 STRAIGHTEN = {'duration': 1.5, 'initial_state': {'q2': '-90 deg'},
@@ -210,6 +212,14 @@ def test_bias_alone_keeps_everything_else_perfect() -> None:
     ({'observer': {'rho': 2500}}, r'imperfections\.observer\.rho .*unstable'),
     ({'encoders': {'q1': {'counts_per_rev': 0}}}, r'encoders\.q1\.counts_per_rev'),
     ({'delay': 'yes'}, r'imperfections\.delay: expected true or false'),
+    ({'noise': {'q1': -1e-3}}, r'imperfections\.noise\.q1'),
+    ({'noise': {'q3': 1e-3}}, r'imperfections\.noise: unknown .*q3'),
+    ({'noise': {'seed': 1.5}}, r'imperfections\.noise\.seed: must be a whole number'),
+    ({'torque_noise': {'sigma': -0.1}}, r'imperfections\.torque_noise\.sigma'),
+    ({'torque_response': 0.0}, r'imperfections\.torque_response'),
+    ({'torque_response': 1.5}, r'imperfections\.torque_response'),
+    ({'actuator': True, 'torque_response': 0.5}, r'imperfections\.torque_response: .*servo'),
+    ({'actuator': True, 'torque_noise': {'sigma': 0.1}}, r'imperfections\.torque_noise: .*servo'),
 ])
 def test_bad_imperfections_are_refused_naming_the_field(section: dict[str, object],
                                                         message: str) -> None:
@@ -237,3 +247,63 @@ def test_cli_imperfect_and_bias_flags(tmp_path: Path, capsys: pytest.CaptureFixt
                  '400', '--out', str(tmp_path), '--quiet'])
     assert code == 2
     assert '--bias-deg' in capsys.readouterr().err
+
+
+NOISE = {'q1': 1e-3, 'q2': 2e-3, 'q1_dot': 0.05, 'q2_dot': 0.1, 'seed': 4}
+
+
+def test_noise_and_torque_imperfections_parse_describe_and_are_not_perfect() -> None:
+    parsed = parse_imperfections({'noise': NOISE, 'torque_noise': {'sigma': 0.02, 'seed': 5},
+                                  'torque_response': 0.25}, 0.001)
+    assert parsed.noise == MeasurementNoise(q1=1e-3, q2=2e-3, q1_dot=0.05, q2_dot=0.1, seed=4)
+    assert parsed.torque_noise == TorqueNoise(sigma=0.02, seed=5)
+    assert parsed.torque_response == 0.25
+    assert not parsed.perfect
+    for word in ('measurement noise', 'torque noise', 'torque response'):
+        assert word in parsed.describe()
+    assert parsed.offline_only == ['noise', 'torque_noise', 'torque_response']
+    for one in ({'noise': NOISE}, {'torque_noise': {'sigma': 0.0}}, {'torque_response': 1.0}):
+        assert not parse_imperfections(one, 0.001).perfect
+    assert parse_imperfections({'noise': False, 'torque_response': None}, 0.001).perfect
+
+
+def test_measurement_noise_is_added_after_the_encoders_and_to_the_rates() -> None:
+    """Without observers the rate noise is on the true rates; the angle noise on the readings."""
+    quiet = simulate(scenario_with(encoders=True), engine='python')
+    noisy = simulate(scenario_with(encoders=True, noise=NOISE), engine='python')
+    draws = np.random.default_rng(4).standard_normal((len(noisy.t), 4))
+    samples = min(len(quiet.t), len(noisy.t))
+    assert np.array_equal(noisy.q1_measured[:1], quiet.q1_measured[:1] + draws[:1, 0] * 1e-3)
+    assert np.array_equal(noisy.q1_dot_estimated, noisy.q1_dot + draws[:, 2] * 0.05)
+    assert np.array_equal(noisy.q2_dot_estimated, noisy.q2_dot + draws[:, 3] * 0.1)
+    encoder = load_scenario('straighten_imperfect').imperfections.encoders
+    assert encoder is not None
+    q2_counts = np.array([encoder[1].read(q) for q in noisy.q2])
+    assert np.array_equal(noisy.q2_measured, q2_counts + draws[:, 1] * 2e-3)
+    assert samples > 1000
+
+
+def test_the_observer_differentiates_the_noisy_angles() -> None:
+    """The observer's estimate is eqs (25)-(26) run on the noisy readings, plus the rate noise."""
+    trace = simulate(scenario_with(observer=True, noise={'q2': 1e-3, 'q2_dot': 0.01, 'seed': 1}),
+                     engine='python')
+    draws = np.random.default_rng(1).standard_normal((len(trace.t), 4))
+    assert np.array_equal(trace.q2_measured, trace.q2 + draws[:, 1] * 1e-3)
+    observer = HarneforsNeeObserver(200.0, 0.001)
+    estimates = [observer.update(float(q)) for q in trace.q2_measured]
+    assert np.array_equal(trace.q2_dot_estimated, np.array(estimates) + draws[:, 3] * 0.01)
+
+
+def test_torque_response_lags_the_command_and_torque_noise_is_added_after_it() -> None:
+    lagged = simulate(scenario_with(torque_response=0.2), engine='python')
+    expected = [lagged.hip_torque[0]]
+    for torque in lagged.torque[1:]:
+        expected.append(expected[-1] + 0.2 * (torque - expected[-1]))
+    assert np.array_equal(lagged.hip_torque, expected)
+    noisy = simulate(scenario_with(torque_response=0.2, torque_noise={'sigma': 0.05, 'seed': 3}),
+                     engine='python')
+    draws = np.random.default_rng(3).standard_normal(len(noisy.t)) * 0.05
+    applied = [noisy.hip_torque[0] - draws[0]]
+    for torque in noisy.torque[1:]:
+        applied.append(applied[-1] + 0.2 * (torque - applied[-1]))
+    np.testing.assert_allclose(noisy.hip_torque, np.array(applied) + draws, rtol=0, atol=1e-12)

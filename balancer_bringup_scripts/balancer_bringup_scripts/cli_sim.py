@@ -258,9 +258,9 @@ def build_parser() -> argparse.ArgumentParser:
                             'sub-folder per run for sweeps and comparisons)')
         p.add_argument('--quiet', action='store_true', help='no progress line on stderr')
         p.add_argument('--engine', choices=ENGINES, default='auto',
-                       help='python: the reference loop; compiled: numba, perfect modelling '
-                            'only; auto (default): compiled when it qualifies and pays '
-                            '(docs/performance.md)')
+                       help='python: the reference loop; compiled: the same loop in numba '
+                            '(every imperfection, bit-for-bit equal); auto (default): compiled '
+                            'whenever numba is installed (docs/performance.md)')
         p.add_argument('--imperfect', action='store_true',
                        help='all imperfections of Sect. 7.2: delay, Table 1 estimated model, '
                             'encoders, observer, DC motor + servo (docs/imperfections.md)')

@@ -45,6 +45,9 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
     if mode not in MODES:
         raise ScenarioError(f'--mode: {mode!r} is not one of {", ".join(MODES)}')
     imperfect = scenario.imperfections
+    if imperfect.offline_only:
+        raise ScenarioError(f'imperfections.{", imperfections.".join(imperfect.offline_only)}: '
+                            'is offline only (balancer-sim); the ROS graph does not model it')
     if imperfect.link is not None and mode != 'realtime':
         raise ScenarioError('link faults (--link-delay, --link-loss) need --mode realtime: in '
                             'lockstep the plant waits for every command, so one lost command '

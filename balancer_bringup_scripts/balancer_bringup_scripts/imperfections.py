@@ -19,13 +19,13 @@ from balancer_control.observer import PAPER_RHO, check_observer_gain
 from balancer_plant.encoders import HIP_MOTOR_ENCODER, PASSIVE_JOINT_ENCODER, Encoder
 from balancer_plant.errors import BalancerError
 from balancer_plant.link_faults import LinkParameters
-from balancer_plant.noise import MeasurementNoise, TorqueNoise, check_torque_response
 from balancer_plant.motor import (
     ActuatorParameters,
     GearboxParameters,
     MotorParameters,
     ServoParameters,
 )
+from balancer_plant.noise import MeasurementNoise, TorqueNoise, check_torque_response
 from balancer_plant.watchdog import MAX_WATCHDOG, link_watchdog
 
 T = TypeVar('T')
@@ -151,7 +151,8 @@ def parse_imperfections(data: Any, control_period: float) -> Imperfections:
     noise = _optional(top, 'noise', _noise)
     torque_noise = _optional(top, 'torque_noise', _torque_noise)
     torque_response = None
-    if top.raw('torque_response', None) not in (None, False):
+    raw_response = top.raw('torque_response', None)
+    if raw_response is not None and raw_response is not False:
         torque_response = top.number('torque_response', minimum=0.0, exclusive_minimum=True,
                                      maximum=1.0)
     top.finish()

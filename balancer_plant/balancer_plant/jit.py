@@ -91,7 +91,8 @@ def maybe_njit(fn: F) -> F:
         return fn
     from numba.extending import register_jitable  # noqa: PLC0415 - optional, heavy
 
-    for helper in (*JITABLE, fn):
+    helpers: list[Callable[..., Any]] = [*JITABLE, fn]
+    for helper in helpers:
         _register(helper, register_jitable)
     digest = source_digest(fn)
     path = wrapper_path(fn, digest)
@@ -105,7 +106,8 @@ def maybe_njit(fn: F) -> F:
     module = sys.modules.get(name)
     if module is None:
         spec = importlib.util.spec_from_file_location(name, path)
-        assert spec is not None and spec.loader is not None
+        if spec is None or spec.loader is None:
+            raise ImportError(f'cannot load the generated wrapper {path}')
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module
         spec.loader.exec_module(module)
