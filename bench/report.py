@@ -28,11 +28,14 @@ def sim_speed(result: dict[str, Any]) -> list[str]:
     rows = [(name, _rtf_cell(cases['perfect']), cases['perfect'].get('us_per_period'),
              _compiled_cell(cases.get('compiled', {})),
              cases.get('compiled', {}).get('us_per_period', '-'),
-             _rtf_cell(cases['imperfect']), cases['imperfect'].get('us_per_period'))
+             _rtf_cell(cases['imperfect']), cases['imperfect'].get('us_per_period'),
+             _compiled_cell(cases.get('imperfect_compiled', {})),
+             cases.get('imperfect_compiled', {}).get('us_per_period', '-'))
             for name, cases in result['controllers'].items()]
-    lines = ['real-time factor (simulated s / wall s, best of N), straightening, 1 kHz:',
+    lines = ['real-time factor (simulated s / wall s, best of N), straightening, 1 kHz; '
+             'python and compiled engines:',
              *table(('controller', 'perfect', 'us/period', 'compiled', 'us/period',
-                     'imperfect', 'us/period'), rows)]
+                     'imperfect', 'us/period', 'compiled', 'us/period'), rows)]
     jit = result.get('jit', {})
     if jit.get('status') == 'ok':
         lines += ['', 'compiled engine, one-off costs in a fresh process (angular_momentum, '

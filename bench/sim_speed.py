@@ -2,8 +2,8 @@
 
 Ours: :func:`balancer_bringup_scripts.sim.simulate` for every registered controller, perfect model
 and all of Sect. 7.2, real-time factor = simulated seconds / wall seconds (best of N), with the
-Python engine; the perfect case also with the compiled engine (bench/jit_child.py measures its
-first-call cost in fresh processes, cold and warm numba cache).
+Python engine and the compiled engine side by side (bench/jit_child.py measures the compiled
+engine's first-call cost in fresh processes, cold and warm numba cache).
 
 Beside it, the perfect straightening integrated "the obvious way": scipy's solve_ivp (RK45) over the
 same RobotModel with the same controller, sampled at 1 kHz with a zero-order hold, one solve_ivp
@@ -34,7 +34,7 @@ from balancer_bringup_scripts.sim import build_stages, simulate
 from balancer_bringup_scripts.trace import Trace
 from balancer_control.controllers.base import Reference
 from balancer_control.registry import CONTROLLERS
-from balancer_plant.jit import numba_available
+from balancer_plant.jit import CACHE_ENV, numba_available
 from balancer_plant.model import JointState
 from bench.cases import (
     max_angle_difference_deg,
@@ -82,16 +82,17 @@ def time_compiled(scenario: Scenario, repeat: int) -> dict[str, Any]:
 
 
 def controllers_rtf(config: Config) -> dict[str, Any]:
-    """simulate() for every registered controller: perfect (Python and compiled engines) and
-    with all imperfections (Python)."""
+    """simulate() for every registered controller, perfect and with all imperfections, each
+    with the Python and the compiled engine."""
     out: dict[str, Any] = {}
     for name in CONTROLLERS:
         perfect = straighten(controller=name, duration=config.duration)
+        imperfect = straighten(controller=name, imperfect=True, duration=config.duration)
         out[name] = {
             'perfect': time_simulate(perfect, config.repeat),
             'compiled': time_compiled(perfect, config.repeat),
-            'imperfect': time_simulate(straighten(controller=name, imperfect=True,
-                                                  duration=config.duration), config.repeat)}
+            'imperfect': time_simulate(imperfect, config.repeat),
+            'imperfect_compiled': time_compiled(imperfect, config.repeat)}
     return out
 
 
@@ -99,13 +100,13 @@ JIT_CHILD = Path(__file__).with_name('jit_child.py')
 
 
 def jit_costs(config: Config) -> dict[str, Any]:
-    """First-call costs of the compiled engine, each in a fresh process: cold numba cache (an
-    empty NUMBA_CACHE_DIR, so it compiles), then warm (the same folder: it loads)."""
+    """First-call costs of the compiled engine, each in a fresh process: cold cache (an empty
+    BALANCER_JIT_CACHE and NUMBA_CACHE_DIR, so it compiles), then warm (the same: it loads)."""
     if not numba_available():
         return {'status': 'skipped', 'reason': 'numba is not installed'}
     out: dict[str, Any] = {'status': 'ok'}
     with tempfile.TemporaryDirectory(prefix='bench-numba-') as folder:
-        env = {**os.environ, 'NUMBA_CACHE_DIR': folder}
+        env = {**os.environ, 'NUMBA_CACHE_DIR': folder, CACHE_ENV: folder}
         for label in ('cold', 'warm'):
             done = subprocess.run([sys.executable, '-P', str(JIT_CHILD), 'angular_momentum',
                                    str(config.duration)], capture_output=True, text=True,

@@ -57,6 +57,20 @@ def imperfect_rtf(results: dict[str, Any]) -> Judgement:
     return None if value is None else (value, 20.0, value >= 20.0)
 
 
+def compiled_min_rtf(case: str, controllers: tuple[str, ...] | None,
+                     floor: float) -> Callable[[dict[str, Any]], Judgement]:
+    """The slowest of these controllers (None: every one) in a compiled case, >= ``floor``."""
+    def judge(results: dict[str, Any]) -> Judgement:
+        cases = _get(results, 'sim_speed', 'controllers') or {}
+        names = controllers or tuple(cases)
+        values = [_get(cases, name, case, 'rtf_best') for name in names]
+        if not values or any(value is None for value in values):
+            return None
+        worst = min(values)
+        return worst, floor, worst >= floor
+    return judge
+
+
 def imperfect_accuracy(encoders: str) -> Callable[[dict[str, Any]], Judgement]:
     """Max angle difference (deg) to the 10x finer servo integration, <= 0.05 deg."""
     def judge(results: dict[str, Any]) -> Judgement:
@@ -104,6 +118,13 @@ TARGETS: tuple[Target, ...] = (
            'faster than Drake in the same run and >= 300x', perfect_vs_peer, 'x real time'),
     Target('imperfect_rtf', 'all imperfections (1 kHz, stiff motor): >= 20x real time',
            imperfect_rtf, 'x real time'),
+    Target('compiled_imperfect_rtf', 'all imperfections, compiled engine, every controller: '
+           '>= 300x real time (the slowest)', compiled_min_rtf('imperfect_compiled', None, 300.0),
+           'x real time'),
+    Target('compiled_stateful_perfect_rtf', 'perfect model, compiled engine, grizzle and '
+           'angular_momentum_integral: >= 1000x real time (the slower)',
+           compiled_min_rtf('compiled', ('grizzle', 'angular_momentum_integral'), 1000.0),
+           'x real time'),
     Target('imperfect_accuracy', 'all imperfections: within 0.05 deg of 10x finer servo '
            'integration, judged with unquantised encoders (with the paper\'s, one count that '
            'flips makes any two integrations part: docs/performance.md)',

@@ -47,14 +47,16 @@ def test_smoke_run_writes_json_with_every_section(tmp_path: Path,
         assert results[section].get('status') != 'failed', results[section].get('traceback')
     speed = results['sim_speed']
     assert set(speed) >= {'controllers', 'perfect_vs_solve_ivp', 'imperfect_accuracy'}
-    assert {'perfect', 'imperfect'} <= set(speed['controllers']['angular_momentum'])
+    assert {'perfect', 'imperfect', 'compiled', 'imperfect_compiled'} <= set(
+        speed['controllers']['angular_momentum'])
     assert 'rtf_best' in speed['controllers']['angular_momentum']['perfect']
     steps = results['step_cost']['controllers']['angular_momentum']
     assert {'steady', 'new_setpoint', 'trajectory'} <= set(steps)
     assert {'sim_perfect', 'sim_imperfect', 'bag'} <= set(results['scaling'])
     assert results['peer']['drake']['status'] in ('ok', 'skipped')
     assert set(results['targets']) >= {'perfect_faster_than_drake', 'imperfect_rtf',
-                                       'imperfect_accuracy', 'am_step_with_gains'}
+                                       'imperfect_accuracy', 'am_step_with_gains',
+                                       'compiled_imperfect_rtf'}
 
 
 @pytest.mark.ros

@@ -51,6 +51,18 @@ class LinkParameters:
 
 
 
+@jitable
+def link_lost(draw: float, loss: float) -> bool:
+    """Whether a message with this uniform draw in [0, 1) is lost at a loss probability."""
+    return draw < loss
+
+
+@jitable
+def link_due(sent_ns: int, delay_ns: int, now_ns: int) -> bool:
+    """Whether a message sent at ``sent_ns`` has arrived by ``now_ns``."""
+    return sent_ns + delay_ns <= now_ns
+
+
 class LinkFaults(Generic[T]):
     """A one-way link: each message is lost (seeded Bernoulli) or delivered ``delay`` later.
 
@@ -74,17 +86,17 @@ class LinkFaults(Generic[T]):
     def send(self, now_ns: int, item: T) -> bool:
         """Offer a message sent at ``now_ns``; False if the link lost it."""
         self.sent += 1
-        if self._random.random() < self.parameters.loss:
+        if link_lost(self._random.random(), self.parameters.loss):
             self.dropped += 1
             return False
-        self._queue.append((now_ns + self.delay_ns, item))
+        self._queue.append((now_ns, item))
         return True
 
     def deliver(self, now_ns: int) -> list[T]:
         """The messages whose delay is over at ``now_ns``, oldest first."""
         queue = self._queue
         out = []
-        while queue and queue[0][0] <= now_ns:
+        while queue and link_due(queue[0][0], self.delay_ns, now_ns):
             out.append(queue.popleft()[1])
         self.delivered += len(out)
         return out
@@ -126,14 +138,14 @@ def link_transfer(ints: IntArray, steps: IntArray, values: FloatArray, held: flo
     k = ints[LINK_K]
     now = k * period_ns
     capacity = len(steps)
-    if not draw < loss:
+    if not link_lost(draw, loss):
         tail = (ints[LINK_HEAD] + ints[LINK_SIZE]) % capacity
         steps[tail] = k
         values[tail] = command
         ints[LINK_SIZE] += 1
     else:
         ints[LINK_DROPPED] += 1
-    while ints[LINK_SIZE] > 0 and steps[ints[LINK_HEAD]] * period_ns + delay_ns <= now:
+    while ints[LINK_SIZE] > 0 and link_due(steps[ints[LINK_HEAD]] * period_ns, delay_ns, now):
         head = ints[LINK_HEAD]
         if steps[head] < k:
             ints[LINK_LATE] += 1
