@@ -36,6 +36,12 @@ def sim_speed(result: dict[str, Any]) -> list[str]:
              'python and compiled engines:',
              *table(('controller', 'perfect', 'us/period', 'compiled', 'us/period',
                      'imperfect', 'us/period', 'compiled', 'us/period'), rows)]
+    cpu = [(name, cases.get('compiled', {}).get('rtf_cpu_best', '-'),
+            cases.get('imperfect_compiled', {}).get('rtf_cpu_best', '-'))
+           for name, cases in result['controllers'].items()]
+    lines += ['', 'compiled engine on CPU time (simulated s / process CPU s, best of N; what the '
+              'wall figures become on an idle core):',
+              *table(('controller', 'perfect', 'imperfect'), cpu)]
     jit = result.get('jit', {})
     if jit.get('status') == 'ok':
         lines += ['', 'compiled engine, one-off costs in a fresh process (angular_momentum, '

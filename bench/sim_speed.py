@@ -21,6 +21,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 import traceback
 from pathlib import Path
 from typing import Any
@@ -78,7 +79,16 @@ def time_compiled(scenario: Scenario, repeat: int) -> dict[str, Any]:
     if reason or not numba_available():
         return {'status': 'skipped', 'reason': reason or 'numba is not installed'}
     simulate(scenario, engine='compiled')
-    return time_simulate(scenario, repeat, engine='compiled')
+    result = time_simulate(scenario, repeat, engine='compiled')
+    if 'simulated_s' in result:  # CPU time too: on a loaded machine wall time is not ours alone
+        cpu = math.inf
+        for _ in range(repeat):
+            begin = time.process_time()
+            simulate(scenario, engine='compiled')
+            cpu = min(cpu, time.process_time() - begin)
+        result['cpu_best_s'] = cpu
+        result['rtf_cpu_best'] = result['simulated_s'] / cpu if cpu > 0.0 else math.inf
+    return result
 
 
 def controllers_rtf(config: Config) -> dict[str, Any]:
