@@ -27,21 +27,37 @@ class MyAngularMomentum(AngularMomentumController):
     name = 'my_angular_momentum'
     summary = 'eq (12), registered by an external package'
 '''
-SETUP = '''
-from setuptools import setup
+PYPROJECT = '''
+[build-system]
+requires = ["scikit-build-core"]
+build-backend = "scikit_build_core.build"
 
-setup(name='my-balancer-laws', version='0.0.1', py_modules=['my_balancer_laws'],
-      entry_points={'balancer_control.controllers': [
-          'my_angular_momentum = my_balancer_laws:MyAngularMomentum']})
+[project]
+name = "my-balancer-laws"
+version = "0.0.1"
+
+[project.entry-points."balancer_control.controllers"]
+my_angular_momentum = "my_balancer_laws:MyAngularMomentum"
+
+[tool.scikit-build]
+wheel.packages = ["my_balancer_laws"]
 '''
+CMAKE = '''cmake_minimum_required(VERSION 3.15)
+project(${SKBUILD_PROJECT_NAME} LANGUAGES NONE)
+'''
+"""A pure-Python package built by scikit-build-core (the backend balancer_msgs builds with, so
+it is already installed; setuptools here cannot build wheels without the wheel package)."""
 
 
 @pytest.fixture(scope='module')
 def site(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     """The environment of a process that has the external package installed."""
     source = tmp_path_factory.mktemp('my_balancer_laws')
-    (source / 'my_balancer_laws.py').write_text(textwrap.dedent(CONTROLLER), encoding='utf-8')
-    (source / 'setup.py').write_text(textwrap.dedent(SETUP), encoding='utf-8')
+    (source / 'my_balancer_laws').mkdir()
+    (source / 'my_balancer_laws' / '__init__.py').write_text(textwrap.dedent(CONTROLLER),
+                                                            encoding='utf-8')
+    (source / 'pyproject.toml').write_text(PYPROJECT, encoding='utf-8')
+    (source / 'CMakeLists.txt').write_text(CMAKE, encoding='utf-8')
     target = tmp_path_factory.mktemp('site')
     subprocess.run([sys.executable, '-m', 'pip', 'install', '--quiet', '--no-deps',
                     '--no-build-isolation', '--disable-pip-version-check', '--target',

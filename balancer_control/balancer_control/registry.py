@@ -9,6 +9,7 @@ controller node, ``balancer-sim`` and the docs pick it up without this repositor
 
 from __future__ import annotations
 
+import re
 import warnings
 from collections.abc import Mapping
 from importlib.metadata import EntryPoint, entry_points
@@ -22,6 +23,16 @@ ENTRY_POINT_GROUP = 'balancer_control.controllers'
 """The entry-point group a package registers its controllers in (name = registry name)."""
 PACKAGE = 'balancer_control'
 """The distribution whose laws come first, in the order its setup.py lists them."""
+
+
+def _canonical(name: str) -> str:
+    """A distribution name as PEP 503 compares them (metadata may spell it balancer-control)."""
+    return re.sub(r'[-_.]+', '-', name).lower()
+
+
+def _is_ours(point: EntryPoint) -> bool:
+    """Whether an entry point comes from this package's own distribution."""
+    return point.dist is not None and _canonical(point.dist.name) == _canonical(PACKAGE)
 
 
 class RegistryError(BalancerError):
@@ -52,21 +63,24 @@ def discover() -> dict[str, type[Controller]]:
     A name registered twice keeps its first registration (with a warning about the second).
     """
     points = list(entry_points(group=ENTRY_POINT_GROUP))
-    if not any(point.dist is not None and point.dist.name == PACKAGE for point in points):
+    own = [point for point in points if _is_ours(point)]
+    if not own:
         raise RegistryError(f'no {ENTRY_POINT_GROUP} entry points from {PACKAGE}: it is not '
                             f'installed (pip install -e ./{PACKAGE}, or source a colcon install)')
-    own = [point for point in points if point.dist is not None and point.dist.name == PACKAGE]
     others = sorted((point for point in points if point not in own),
                     key=lambda point: (point.dist.name if point.dist else '', point.name))
     found: dict[str, type[Controller]] = {}
+    values: dict[str, str] = {}
     for point in own + others:
+        if values.get(point.name) == point.value:
+            continue  # the same registration seen twice (an egg-info and a dist-info)
         if point.name in found:
             warnings.warn(f'{ENTRY_POINT_GROUP}: {point.name} is registered twice; the second '
                           f'({point.value}) is ignored', stacklevel=2)
             continue
         cls = _load(point)
         if cls is not None:
-            found[point.name] = cls
+            found[point.name], values[point.name] = cls, point.value
     return found
 
 
