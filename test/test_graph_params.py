@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import replace
 from importlib.metadata import distribution
 
 import pytest
@@ -23,7 +22,6 @@ from balancer_bringup_scripts.graph_params import (
     params_yaml,
     read_params_yaml,
 )
-from balancer_bringup_scripts.imperfections import parse_imperfections
 from balancer_bringup_scripts.scenario import load_scenario, parse_command
 from balancer_control.registry import CONTROLLERS, ENTRY_POINT_GROUP
 from balancer_plant.link_faults import LinkParameters
@@ -139,14 +137,3 @@ def test_a_link_relay_gets_the_plants_clock_every_step() -> None:
     params = graph_params(linked, mode='realtime')
     assert params[PLANT]['clock_every'] == 1
     assert params[LINK]['delay'] == pytest.approx(0.002)
-
-
-@pytest.mark.parametrize('imperfections', [
-    {'noise': {'q1': 1e-3}}, {'torque_noise': {'sigma': 0.1}}, {'torque_response': 0.5}])
-def test_offline_only_imperfections_are_refused_by_the_graph(
-        imperfections: dict[str, object]) -> None:
-    scenario = replace(load_scenario('straighten'),
-                       imperfections=parse_imperfections(imperfections, 0.001))
-    name = next(iter(imperfections))
-    with pytest.raises(ScenarioError, match=f'imperfections.{name}: is offline only'):
-        graph_params(scenario)

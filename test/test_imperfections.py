@@ -261,7 +261,6 @@ def test_noise_and_torque_imperfections_parse_describe_and_are_not_perfect() -> 
     assert not parsed.perfect
     for word in ('measurement noise', 'torque noise', 'torque response'):
         assert word in parsed.describe()
-    assert parsed.offline_only == ['noise', 'torque_noise', 'torque_response']
     for one in ({'noise': NOISE}, {'torque_noise': {'sigma': 0.0}}, {'torque_response': 1.0}):
         assert not parse_imperfections(one, 0.001).perfect
     assert parse_imperfections({'noise': False, 'torque_response': None}, 0.001).perfect

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import SERIES, Trace
 from balancer_control.ros.controller_node import ControllerNode
+from balancer_plant.noise import MeasurementNoise, TorqueNoise
 from balancer_plant.ros.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros
@@ -82,6 +84,21 @@ def test_single_process_imperfect_lockstep_equals_offline(tmp_path: Path) -> Non
     assert result.fault == ''
     assert result.trace.voltage.max() > 0.0  # the servo really ran
     assert_equal_traces(result.trace, simulate(scenario))
+
+
+def test_noise_and_a_slow_torque_response_on_the_graph_equal_offline(tmp_path: Path) -> None:
+    """The imperfections beyond the paper reach the nodes through the same stage descriptions:
+    the seeded noise draws are the same numbers, sample by sample, on the graph and offline."""
+    base = short('straighten', 1.0)
+    scenario = replace(base, imperfections=replace(
+        base.imperfections, noise=MeasurementNoise(q1=2e-4, q2=2e-4, q1_dot=0.01, q2_dot=0.01,
+                                                   seed=11),
+        torque_noise=TorqueNoise(sigma=0.05, seed=12), torque_response=0.7))
+    result = run_graph(scenario, graph_params(scenario), tmp_path / 'bag', single_process=True)
+    assert result.fault == ''
+    offline = simulate(scenario)
+    assert not np.array_equal(offline.torque, simulate(base).torque)  # the noise is there
+    assert_equal_traces(result.trace, offline)
 
 
 def graph_in_process(tmp_path: Path, scenario: Scenario, **plant: Any) -> Graph:

@@ -14,14 +14,10 @@ from typing import Any
 import yaml
 
 from balancer_bringup_scripts.fields import ScenarioError
-from balancer_bringup_scripts.imperfections import PAPER_ENCODERS
 from balancer_bringup_scripts.profile import CommandProfile
 from balancer_bringup_scripts.reference_plan import SINE_SPACING
 from balancer_bringup_scripts.scenario import Scenario
-from balancer_control.observer import PAPER_RHO
-from balancer_plant.encoders import Encoder
-from balancer_plant.motor import ActuatorParameters
-from balancer_plant.param_tree import flatten
+from balancer_bringup_scripts.sim import stage_specs
 
 PLANT = 'plant'
 SENSORS = 'sensors'
@@ -45,40 +41,20 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
     if mode not in MODES:
         raise ScenarioError(f'--mode: {mode!r} is not one of {", ".join(MODES)}')
     imperfect = scenario.imperfections
-    if imperfect.offline_only:
-        raise ScenarioError(f'imperfections.{", imperfections.".join(imperfect.offline_only)}: '
-                            'is offline only (balancer-sim); the ROS graph does not model it')
     if imperfect.link is not None and mode != 'realtime':
         raise ScenarioError('link faults (--link-delay, --link-loss) need --mode realtime: in '
                             'lockstep the plant waits for every command, so one lost command '
                             'stops the run')
-    period = float(scenario.control_period)
-    actuator = imperfect.actuator
+    specs = stage_specs(scenario)
     plant: dict[str, Any] = {
-        'mode': mode, 'control_period': period,
+        'mode': mode, 'control_period': float(scenario.control_period),
         'duration': 0.0 if run_forever else float(scenario.duration),
-        'substeps': int(scenario.substeps), 'delay': bool(imperfect.delay),
         'command_timeout': float(command_timeout),
         'command_watchdog': float(imperfect.command_watchdog),
-        **floats(flatten(scenario.robot, 'robot')),
-        **floats(dict(zip(('initial.q1', 'initial.q2', 'initial.q1_dot', 'initial.q2_dot'),
-                          scenario.initial_state, strict=True))),
-        'actuator.enabled': actuator is not None,
-        **floats(flatten(actuator or ActuatorParameters(), 'actuator')),
+        **specs.plant.values(),
     }
-    sensors: dict[str, Any] = {
-        'control_period': period, 'encoders.enabled': imperfect.encoders is not None,
-        **encoder_params(imperfect.encoders),
-        'observer.enabled': imperfect.observer_rho is not None,
-        'observer.rho': float(imperfect.observer_rho or PAPER_RHO),
-    }
-    controller: dict[str, Any] = {
-        'controller': scenario.controller, 'control_period': period,
-        'velocity_command': actuator is not None,
-        **floats(flatten(scenario.controller_model, 'model')),
-        **{f'{scenario.controller}.{name}': float(value)
-           for name, value in scenario.controller_params.items()},
-    }
+    sensors: dict[str, Any] = specs.sensors.values()
+    controller: dict[str, Any] = specs.control.values()
     reference = {'initial': float(scenario.command.initial),
                  'segments': segments_json(scenario.command),
                  'sine_spacing': float(sine_spacing)}
@@ -89,22 +65,6 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
                         'seed': int(link.seed)}
         plant['clock_every'] = 1  # the relay releases commands on the plant's /clock
     return params
-
-
-def floats(values: dict[str, Any]) -> dict[str, Any]:
-    """Numbers as floats (ROS double parameters refuse integers), whole counts kept as int."""
-    return {name: value if isinstance(value, (bool, str)) or name.endswith('substeps')
-            else float(value) for name, value in values.items()}
-
-
-def encoder_params(encoders: tuple[Encoder, Encoder] | None) -> dict[str, Any]:
-    """``encoders.q1.counts_per_rev`` (0 = exact), ``.gear_ratio``, ``.bias`` of both joints."""
-    out: dict[str, Any] = {}
-    for joint, encoder in zip(('q1', 'q2'), encoders or PAPER_ENCODERS, strict=True):
-        out[f'encoders.{joint}.counts_per_rev'] = int(encoder.counts_per_rev or 0)
-        out[f'encoders.{joint}.gear_ratio'] = float(encoder.gear_ratio)
-        out[f'encoders.{joint}.bias'] = float(encoder.bias)
-    return out
 
 
 def segments_json(profile: CommandProfile) -> str:

@@ -5,7 +5,7 @@ overrides some of the paper's values. Model error (7.2 ii) is not here: it is th
 ``controller.model``. Beyond the paper, ``link`` puts a faulty link (delay, loss) between the
 controller and the plant (docs/failure.md); for the robustness benchmark, seeded measurement
 noise (``noise``), seeded hip-torque noise (``torque_noise``) and a first-order torque response
-(``torque_response``), offline only. The format is documented in docs/imperfections.md.
+(``torque_response``). The format is documented in docs/imperfections.md.
 """
 
 from __future__ import annotations
@@ -74,12 +74,6 @@ class Imperfections:
                 check_torque_response(self.torque_response)
             except BalancerError as error:
                 raise ScenarioError(f'imperfections.{error}') from None
-
-    @property
-    def offline_only(self) -> list[str]:
-        """The switched-on imperfections the ROS graph does not have (noise, torque_*)."""
-        return [name for name in ('noise', 'torque_noise', 'torque_response')
-                if getattr(self, name) is not None]
 
     @classmethod
     def sect_7_2(cls) -> Imperfections:

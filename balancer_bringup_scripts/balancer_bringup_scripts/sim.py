@@ -39,18 +39,18 @@ import numpy.typing as npt
 from balancer_bringup_scripts import fast_sim
 from balancer_bringup_scripts.scenario import Scenario
 from balancer_bringup_scripts.trace import StepWindow, Trace
-from balancer_control.actuator_path import ActuatorPath
 from balancer_control.control_stage import ControlStage
 from balancer_control.controllers.base import Reference
-from balancer_control.registry import make_controller
 from balancer_control.sensor_stage import SensorStage
+from balancer_control.stage_specs import ControlSpec, SensorSpec
 from balancer_plant.actuated_plant import ServoPlant
 from balancer_plant.dynamics import FALL_NONE
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.fall import fall_reason
-from balancer_plant.link_faults import LINK_SLOTS, CommandLink, link_draws
-from balancer_plant.model import JointState, RobotModel
-from balancer_plant.plant_stage import DrivenPlant, PlantStage, TorqueSource
+from balancer_plant.link_faults import LINK_SLOTS, link_draws
+from balancer_plant.model import JointState
+from balancer_plant.plant_spec import PlantSpec
+from balancer_plant.plant_stage import PlantStage, TorqueSource
 
 ProgressCallback = Callable[[float], None]
 
@@ -67,30 +67,41 @@ def step_window(scenario: Scenario) -> StepWindow | None:
                       target=segment.value)
 
 
+@dataclass(frozen=True)
+class StageSpecs:
+    """The three stages of a run, described (what both the offline run and the nodes build)."""
+
+    plant: PlantSpec
+    sensors: SensorSpec
+    control: ControlSpec
+
+
+def stage_specs(scenario: Scenario) -> StageSpecs:
+    """The descriptions of a scenario's three stages, its imperfections included (the link
+    between controller and plant is not a stage: offline it is :func:`build_stages`' concern,
+    on the graph the relay node's)."""
+    imperfect = scenario.imperfections
+    torque_noise = imperfect.torque_noise
+    noise = imperfect.noise
+    return StageSpecs(
+        PlantSpec(robot=scenario.robot, initial=scenario.initial_state,
+                  substeps=scenario.substeps, delay=imperfect.delay, actuator=imperfect.actuator,
+                  torque_response=imperfect.torque_response,
+                  torque_noise=torque_noise if torque_noise and torque_noise.sigma else None),
+        SensorSpec(scenario.control_period, imperfect.encoders, imperfect.observer_rho,
+                   noise if noise is not None and noise.sigmas.any() else None),
+        ControlSpec(scenario.controller, scenario.controller_model,
+                    dict(scenario.controller_params), scenario.control_period,
+                    velocity_command=imperfect.actuator is not None))
+
+
 def build_stages(scenario: Scenario) -> tuple[PlantStage, SensorStage, ControlStage]:
     """The three stages of the loop for a scenario and its imperfections."""
+    specs = stage_specs(scenario)
     imperfect = scenario.imperfections
-    period = scenario.control_period
-    plant: DrivenPlant
-    if imperfect.actuator is None:
-        plant = TorqueSource(RobotModel(scenario.robot), scenario.initial_state,
-                             scenario.substeps)
-    else:
-        plant = ServoPlant(scenario.robot, imperfect.actuator, scenario.initial_state)
-    controller_model = RobotModel(scenario.controller_model)
-    controller = make_controller(scenario.controller, controller_model,
-                                 scenario.controller_params)
-    controller.period = period
-    path = ActuatorPath(controller_model, period) if imperfect.actuator is not None else None
-    link = None
-    if imperfect.link is not None:
-        link = CommandLink(imperfect.link, period, plant.hold_command(),
-                           imperfect.command_watchdog)
-    return (PlantStage(plant, delay=imperfect.delay, link=link,
-                       torque_response=imperfect.torque_response,
-                       torque_noise=imperfect.torque_noise),
-            SensorStage(imperfect.encoders, imperfect.observer_rho, period, imperfect.noise),
-            ControlStage(controller, path))
+    return (specs.plant.build(imperfect.link, period=scenario.control_period,
+                              watchdog=imperfect.command_watchdog),
+            specs.sensors.build(), specs.control.build())
 
 
 @dataclass

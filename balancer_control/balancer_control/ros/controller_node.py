@@ -19,7 +19,6 @@ import argparse
 import json
 import math
 from collections.abc import Callable
-from dataclasses import replace
 from types import SimpleNamespace
 
 from rclpy.node import Node
@@ -27,23 +26,23 @@ from sensor_msgs.msg import JointState as JointStateMsg
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from balancer_control.actuator_path import ActuatorPath
 from balancer_control.balance_range import check_entry
 from balancer_control.control_stage import ControlStage
-from balancer_control.controllers.base import Controller, ParameterSpec, Reference
+from balancer_control.controllers.base import Controller, Reference
 from balancer_control.reference_schedule import Entry, ReferenceSchedule
-from balancer_control.registry import CONTROLLERS, make_controller
+from balancer_control.registry import CONTROLLERS
 from balancer_control.ros.reference_messages import setpoint_entry, trajectory_entry
+from balancer_control.stage_specs import ControlSpec, control_params
 from balancer_msgs.msg import BalanceSetpoint, ControllerState, HipCommand
 from balancer_plant.errors import BalancerError, TargetError
-from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
-from balancer_plant.param_tree import UNITS, flatten, rebuild
-from balancer_plant.parameters import Param, Value
+from balancer_plant.model import JointState
+from balancer_plant.parameters import Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import ParameterTable
 from balancer_plant.ros.qos import SCHEDULE_QOS, STREAM_QOS
 from balancer_plant.ros.spin import run_node
+from balancer_plant.timebase import seconds_to_ns
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
     CONTROLLER_STATE,
@@ -53,28 +52,6 @@ from balancer_plant.topics import (
     JOINT_STATES_ESTIMATED,
     JOINT_STATES_REFERENCE,
 )
-
-
-def gain_param(controller: str, spec: ParameterSpec) -> Param:
-    """A controller's tunable as the node parameter ``<controller>.<name>`` (run-time tunable)."""
-    return replace(spec, name=f'{controller}.{spec.name}', default=float(spec.default),
-                   description=f'{controller}: {spec.description}', read_only=False)
-
-
-def node_params(default_controller: str) -> list[Param]:
-    """The node's parameters: the law, the period, the controller's model, every law's gains."""
-    return [
-        Param('controller', default_controller, '', 'registry name of the control law; may be '
-              'changed while running', choices=tuple(CONTROLLERS), read_only=False),
-        Param('control_period', 0.001, 's', 'control period Ts', minimum=0.0, maximum=0.1,
-              exclusive_minimum=True),
-        Param('velocity_command', False, '', 'send hip velocity commands through the actuator '
-              'path of Fig. 7 (a plant with a servo) instead of torques'),
-        *(Param(name, float(value), UNITS.get(name.rsplit('.', 1)[-1], ''),
-                f"controller's robot model: {name}")
-          for name, value in flatten(TABLE1_SIMULATOR, 'model').items()),
-        *(gain_param(name, spec) for name, cls in CONTROLLERS.items() for spec in cls.parameters),
-    ]
 
 
 class ControllerNode(Node):
@@ -89,16 +66,16 @@ class ControllerNode(Node):
         self.rejected = 0
         """Setpoints and trajectories refused on arrival (reported by ~/reference_status)."""
         self.rejections = Rejections(self)
-        self.table = ParameterTable(self, node_params(default_controller),
+        self.table = ParameterTable(self, control_params(default_controller),
                                     rejections=self.rejections, check=self._check,
                                     on_change=self._changed)
         p = self.table
-        self.model = RobotModel(rebuild(RobotParameters, p.values, 'model'))
+        self.stage = ControlSpec.from_values(p.values).build()
+        self.model = self.stage.controller.model
         self.period = float(p['control_period'])
-        self.period_ns = round(self.period * 1e9)
-        path = ActuatorPath(self.model, self.period) if p['velocity_command'] else None
-        self.stage = ControlStage(self._build(p.values), path)
-        self.mode = HipCommand.MODE_VELOCITY if path is not None else HipCommand.MODE_TORQUE
+        self.period_ns = seconds_to_ns(self.period)
+        self.mode = (HipCommand.MODE_VELOCITY if self.stage.actuator_path is not None
+                     else HipCommand.MODE_TORQUE)
         self.q1_target = math.nan
         self._warned: set[str] = set()
         self.command_pub = self.create_publisher(HipCommand, HIP_COMMAND, STREAM_QOS)
@@ -116,14 +93,7 @@ class ControllerNode(Node):
     # --- parameters -----------------------------------------------------------------------
     def _build(self, values: dict[str, Value]) -> Controller:
         """The controller the values name, with its gains, retargeted to the present reference."""
-        name = str(values['controller'])
-        prefix = f'{name}.'
-        gains = {key[len(prefix):]: value for key, value in values.items()
-                 if key.startswith(prefix)}
-        model = getattr(self, 'model', None) or RobotModel(rebuild(RobotParameters, values,
-                                                                   'model'))
-        controller = make_controller(name, model, gains)
-        controller.period = float(values['control_period'])
+        controller = ControlSpec.from_values(values).make_law(getattr(self, 'model', None))
         if self.reference is not None:
             controller.set_reference(self.reference)
         return controller

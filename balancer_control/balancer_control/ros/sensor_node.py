@@ -16,9 +16,7 @@ import argparse
 from rclpy.node import Node
 from sensor_msgs.msg import JointState as JointStateMsg
 
-from balancer_control.observer import PAPER_RHO, check_observer_gain
-from balancer_control.sensor_stage import SensorStage
-from balancer_plant.encoders import HIP_MOTOR_ENCODER, PASSIVE_JOINT_ENCODER, Encoder
+from balancer_control.stage_specs import SENSOR_PARAMS, SensorSpec
 from balancer_plant.errors import BalancerError
 from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state
@@ -33,49 +31,12 @@ from balancer_plant.topics import (
     JOINT_STATES_MEASURED,
 )
 
-JOINTS = {'q1': PASSIVE_JOINT_ENCODER, 'q2': HIP_MOTOR_ENCODER}
-
-
-def _encoder_params(joint: str, paper: Encoder) -> list[Param]:
-    return [
-        Param(f'encoders.{joint}.counts_per_rev', int(paper.counts_per_rev or 0), 'counts',
-              f'{joint} encoder counts per revolution of its shaft; 0 reads exactly',
-              minimum=0, maximum=2**31 - 1),
-        Param(f'encoders.{joint}.gear_ratio', float(paper.gear_ratio), '1',
-              f'{joint} encoder-shaft revolutions per joint revolution', minimum=0.0,
-              maximum=1e6, exclusive_minimum=True),
-        Param(f'encoders.{joint}.bias', 0.0, 'rad', f'{joint} encoder zero bias (Sect. 7.3)',
-              minimum=-3.141592653589793, maximum=3.141592653589793),
-    ]
-
-
 PARAMS: list[Param] = [
-    Param('control_period', 0.001, 's', 'sample period Ts of the observers', minimum=0.0,
-          maximum=0.1, exclusive_minimum=True),
-    Param('encoders.enabled', False, '', 'quantising, biased encoders (else the true angles)'),
-    *(param for joint, paper in JOINTS.items() for param in _encoder_params(joint, paper)),
-    Param('observer.enabled', False, '', 'Harnefors-Nee velocity observers (else true rates)'),
+    *SENSOR_PARAMS,
     Param('publish_measured', False, '', 'also publish the encoder readings alone on '
           '/joint_states/measured (they are the positions of /joint_states/estimated)'),
-    Param('observer.rho', PAPER_RHO, '1/s', 'observer gain rho (0 < rho Ts < 2)', minimum=0.0,
-          maximum=1e6, exclusive_minimum=True),
 ]
-
-
-def build_sensors(values: dict[str, Value]) -> SensorStage:
-    """The SensorStage the parameters describe (as sim.build_stages builds it)."""
-    period = float(values['control_period'])
-    encoders = None
-    if values['encoders.enabled']:
-        encoders = tuple(Encoder(counts_per_rev=int(values[f'encoders.{j}.counts_per_rev'])
-                                 or None,
-                                 gear_ratio=float(values[f'encoders.{j}.gear_ratio']),
-                                 bias=float(values[f'encoders.{j}.bias']), name=f'encoders.{j}')
-                         for j in JOINTS)
-    rho = None
-    if values['observer.enabled']:
-        rho = check_observer_gain(float(values['observer.rho']), period)
-    return SensorStage(encoders, rho, period)  # type: ignore[arg-type]
+"""The sensor stage's parameters, then the node's own."""
 
 
 class SensorNode(Node):
@@ -85,7 +46,7 @@ class SensorNode(Node):
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
-        self.stage = build_sensors(self.table.values)
+        self.stage = SensorSpec.from_values(self.table.values).build()
         self.measured_pub = (self.create_publisher(JointStateMsg, JOINT_STATES_MEASURED,
                                                    STREAM_QOS)
                              if self.table['publish_measured'] else None)
@@ -96,7 +57,7 @@ class SensorNode(Node):
     @staticmethod
     def _check(values: dict[str, Value]) -> str:
         try:
-            build_sensors(values)
+            SensorSpec.from_values(values).build()
         except BalancerError as error:
             return str(error)
         return ''

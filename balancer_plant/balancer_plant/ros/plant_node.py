@@ -28,15 +28,13 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from balancer_msgs.msg import HipCommand, PlantStatus
-from balancer_plant.actuated_plant import ServoPlant
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.fall import fall_reason
 from balancer_plant.latency import CommandLatency
-from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
-from balancer_plant.motor import ActuatorParameters
-from balancer_plant.param_tree import UNITS, flatten, rebuild
+from balancer_plant.model import JointState, RobotModel
 from balancer_plant.parameters import Param, Value
-from balancer_plant.plant_stage import DrivenPlant, PeriodRecord, PlantStage, TorqueSource
+from balancer_plant.plant_spec import PLANT_PARAMS, PlantSpec
+from balancer_plant.plant_stage import PeriodRecord
 from balancer_plant.ros.conversions import joint_state, stamp, stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import ParameterTable
@@ -59,16 +57,8 @@ from balancer_plant.watchdog import (
     watchdog_steps,
 )
 
-_UPRIGHT_Q1 = RobotModel(TABLE1_SIMULATOR).balanced_q1(0.0)
 _NO_PERIOD = PeriodRecord(hip_torque=0.0)
 """The status fields of a message that reports no step (a fall or a fault)."""
-
-
-def _dataclass_params(values: dict[str, Value], what: str) -> list[Param]:
-    """One read-only parameter per flattened dataclass field."""
-    return [Param(name, float(value) if not name.endswith('substeps') else int(value),
-                  UNITS.get(name.rsplit('.', 1)[-1], ''), f'{what}: {name}', read_only=True)
-            for name, value in values.items()]
 
 
 PARAMS: list[Param] = [
@@ -77,9 +67,6 @@ PARAMS: list[Param] = [
     Param('control_period', 0.001, 's', 'control period Ts = the plant step', minimum=0.0,
           maximum=0.1, exclusive_minimum=True),
     Param('duration', 0.0, 's', 'simulated time of the run; 0 runs until stopped', minimum=0.0),
-    Param('substeps', 1, '1', 'RK4 steps per control period (ideal torque source)', minimum=1,
-          maximum=1000),
-    Param('delay', False, '', 'one-period computation delay of Sect. 7.2 i'),
     Param('command_timeout', 5.0, 's', 'lockstep: wall-clock wait for a step\'s command before '
           'the plant reports the missing input and stops', minimum=0.0, exclusive_minimum=True,
           maximum=3600.0, read_only=False),
@@ -92,15 +79,9 @@ PARAMS: list[Param] = [
           maximum=MAX_WATCHDOG, read_only=False),
     Param('marker_every', 20, '1', 'publish /robot_markers every this many steps', minimum=1,
           maximum=1_000_000, read_only=False),
-    Param('initial.q1', _UPRIGHT_Q1, 'rad', 'initial passive-joint angle from the ground'),
-    Param('initial.q2', 0.0, 'rad', 'initial hip angle'),
-    Param('initial.q1_dot', 0.0, 'rad/s', 'initial passive-joint velocity'),
-    Param('initial.q2_dot', 0.0, 'rad/s', 'initial hip velocity'),
-    Param('actuator.enabled', False, '', 'DC motor + gearbox + PI velocity servo of Sect. 7.2 v '
-          '(the command is then a hip velocity)'),
-    *_dataclass_params(flatten(TABLE1_SIMULATOR, 'robot'), 'true robot, Table 1'),
-    *_dataclass_params(flatten(ActuatorParameters(), 'actuator'), 'actuator, Table 2'),
+    *PLANT_PARAMS,
 ]
+"""The node's own parameters (how it steps and reports), then those of its plant stage."""
 
 
 class PlantNode(Node):
@@ -111,7 +92,7 @@ class PlantNode(Node):
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
         p = self.table
-        self.stage = build_plant(p.values)
+        self.stage = PlantSpec.from_values(p.values).build()
         self.model = self.stage.model
         self.period = float(p['control_period'])
         self.lockstep = p['mode'] == 'lockstep'
@@ -159,7 +140,7 @@ class PlantNode(Node):
     def _check(values: dict[str, Value]) -> str:
         """The robot, actuator and initial state must build a plant."""
         try:
-            build_plant(values)
+            PlantSpec.from_values(values).build()
         except BalancerError as error:
             return str(error)
         return ''
@@ -346,19 +327,6 @@ class PlantNode(Node):
             self.get_logger().info(f'stopped at step {self.k}: late commands {self.late}, '
                                    f'missing commands {self.missing}{safe}')
         super().destroy_node()
-
-
-def build_plant(values: dict[str, Value]) -> PlantStage:
-    """The PlantStage the parameters describe (as sim.build_stages builds it)."""
-    robot = rebuild(RobotParameters, values, 'robot')
-    state = JointState(*(float(values[f'initial.{n}']) for n in ('q1', 'q2', 'q1_dot',
-                                                                  'q2_dot')))
-    plant: DrivenPlant
-    if values['actuator.enabled']:
-        plant = ServoPlant(robot, rebuild(ActuatorParameters, values, 'actuator'), state)
-    else:
-        plant = TorqueSource(RobotModel(robot), state, int(values['substeps']))
-    return PlantStage(plant, delay=bool(values['delay']))
 
 
 def robot_markers(model: RobotModel, state: JointState, when: object) -> MarkerArray:
