@@ -9,6 +9,7 @@ keeps the damaged file beside it as ``*.mcap.damaged``.
 
 from __future__ import annotations
 
+import contextlib
 import re
 import shutil
 import struct
@@ -77,22 +78,44 @@ def repair_bag(folder: Path) -> str:
     if not found.channels:
         raise BagError(f'{source}: no complete channel record: nothing to recover '
                        f'({found.stopped or "empty file"})')
+    skipped: dict[str, str] = {}
     with tempfile.TemporaryDirectory(dir=folder.parent) as scratch:
         rebuilt = Path(scratch) / folder.name
-        counts = write_salvage(found, rebuilt)
-        damaged = source.with_name(source.name + '.damaged')
-        source.rename(damaged)
-        (folder / 'metadata.yaml').unlink(missing_ok=True)
+        counts = write_salvage(found, rebuilt, skipped)
+        damaged = keep_aside(source)
+        metadata = folder / 'metadata.yaml'
+        if metadata.exists():
+            keep_aside(metadata)
         for item in rebuilt.iterdir():
             shutil.move(str(item), folder / item.name)
     lines = [f'repaired {folder}: kept {sum(counts.values())} messages '
              f'({found.stopped or "the file was complete"}); damaged file kept as {damaged.name}']
     lines += [f'  {topic:28s} {count:8d} msgs' for topic, count in sorted(counts.items())]
+    lines += [f'  {topic:28s} skipped: {why}' for topic, why in sorted(skipped.items())]
     return '\n'.join(lines)
 
 
-def write_salvage(found: Salvage, folder: Path) -> dict[str, int]:
-    """Write the salvaged records as a new rosbag2 bag; return the message count per topic."""
+def keep_aside(path: Path) -> Path:
+    """Rename ``path`` to ``<name>.damaged`` (``.damaged.2``, ... if taken): never over a file
+    an earlier repair kept."""
+    target = path.with_name(path.name + '.damaged')
+    number = 1
+    while target.exists() or target.is_symlink():
+        number += 1
+        target = path.with_name(f'{path.name}.damaged.{number}')
+    path.rename(target)
+    return target
+
+
+def write_salvage(found: Salvage, folder: Path, skipped: dict[str, str] | None = None
+                  ) -> dict[str, int]:
+    """Write the salvaged records as a new rosbag2 bag; return the message count per topic.
+
+    A channel whose schema cannot be read (not UTF-8, not a message definition) is left out and
+    named in ``skipped`` with the reason; a /run_info message that does not parse is kept but
+    not made the bag's run description.
+    """
+    skipped = {} if skipped is None else skipped
     writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
     store = balancer_typestore()
     counts: dict[str, int] = {}
@@ -102,9 +125,15 @@ def write_salvage(found: Salvage, folder: Path) -> dict[str, int]:
             for channel in found.channels.values():
                 schema = found.schemas.get(channel.schema_id)
                 if schema is None:
+                    skipped[channel.topic] = f'its schema (id {channel.schema_id}) was not saved'
+                    continue
+                try:
+                    typestore = typestore_with(store, schema)
+                except (UnicodeDecodeError, ValueError, KeyError, TypeError) as error:
+                    skipped[channel.topic] = f'unreadable schema {schema.name!r} ({error})'
                     continue
                 connections[channel.id] = writer.add_connection(
-                    channel.topic, schema.name, typestore=typestore_with(store, schema),
+                    channel.topic, schema.name, typestore=typestore,
                     serialization_format=channel.message_encoding)
                 counts[channel.topic] = 0
             for message in found.messages:
@@ -112,7 +141,8 @@ def write_salvage(found: Salvage, folder: Path) -> dict[str, int]:
                 if connection is None:
                     continue
                 if connection.topic == RUN_INFO:
-                    writer.set_custom_data(RUN_INFO_KEY, run_info_text(message.data))
+                    with contextlib.suppress(ValueError, KeyError, IndexError, struct.error):
+                        writer.set_custom_data(RUN_INFO_KEY, run_info_text(message.data))
                 writer.write(connection, message.log_time, message.data)
                 counts[connection.topic] += 1
     except (WriterError, OSError) as error:

@@ -14,10 +14,14 @@ from pathlib import Path
 
 from balancer_bringup_scripts.bag import bag_info, export_csv, read_trace_bag, write_trace_bag
 from balancer_bringup_scripts.bag_repair import repair_bag
-from balancer_bringup_scripts.cli_common import run_handler
+from balancer_bringup_scripts.cli_common import (
+    check_output_file,
+    check_output_folder,
+    run_handler,
+    write_output,
+)
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.metrics import compute_metrics, format_table
-from balancer_plant.errors import BalancerError
 
 EPILOG = """\
 examples:
@@ -45,12 +49,14 @@ def command_info(args: argparse.Namespace) -> int:
 def command_metrics(args: argparse.Namespace) -> int:
     """``metrics``: the run's metrics table from the bag (and JSON with --json)."""
     bag = Path(args.bag)
+    if args.json:
+        check_output_file(Path(args.json), '--json')
     trace = read_trace_bag(bag)
     metrics = compute_metrics(trace)
     print(format_table([(trace.controller or bag.name, metrics)]))
     if args.json:
         path = Path(args.json)
-        write_text(path, json.dumps(metrics.as_dict(), indent=2) + '\n')
+        write_output(path, json.dumps(metrics.as_dict(), indent=2) + '\n', '--json')
         print(f'metrics: {path}')
     return 0
 
@@ -60,8 +66,8 @@ def command_plot(args: argparse.Namespace) -> int:
     from balancer_bringup_scripts.plots import plot_run  # noqa: PLC0415 (matplotlib is slow)
 
     bag = Path(args.bag)
+    out = check_output_folder(Path(args.out) if args.out else bag.parent, '--out')
     trace = read_trace_bag(bag)
-    out = Path(args.out) if args.out else bag.parent
     png = plot_run(trace, out / f'{bag.resolve().name}.png',
                    title=f'{bag.resolve().name}: {trace.scenario or "?"} [{trace.controller}]')
     print(f'plot: {png}')
@@ -70,7 +76,7 @@ def command_plot(args: argparse.Namespace) -> int:
 
 def command_export(args: argparse.Namespace) -> int:
     """``export``: one CSV per topic, message fields flattened, with a header row."""
-    for path in export_csv(Path(args.bag), Path(args.csv)):
+    for path in export_csv(Path(args.bag), check_output_folder(Path(args.csv), '--csv')):
         print(path)
     return 0
 
@@ -82,6 +88,7 @@ def command_write(args: argparse.Namespace) -> int:
     from balancer_bringup_scripts.sim import simulate  # noqa: PLC0415
 
     scenario = load_scenario(args.scenario).with_overrides(duration=args.duration)
+    check_output_folder(Path(args.bag), 'BAG', new=True)
     trace = simulate(scenario)
     print(f'bag: {write_trace_bag(trace, Path(args.bag))} ({len(trace)} rows)')
     return 0
@@ -91,15 +98,6 @@ def command_repair(args: argparse.Namespace) -> int:
     """``repair``: rebuild a bag whose recorder died from what its MCAP file still holds."""
     print(repair_bag(Path(args.bag)))
     return 0
-
-
-def write_text(path: Path, text: str) -> None:
-    """Write a text file, creating its folder; BalancerError naming the path if that fails."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text, encoding='utf-8')
-    except OSError as error:
-        raise BalancerError(f'cannot write {path}: {error.strerror}') from None
 
 
 def build_parser() -> argparse.ArgumentParser:

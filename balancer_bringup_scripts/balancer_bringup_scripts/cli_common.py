@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 from balancer_plant.checks import check_number
 from balancer_plant.errors import BalancerError
@@ -70,6 +72,55 @@ def watchdog(args: argparse.Namespace) -> float | None:
         return None
     return check_number('--watchdog', args.watchdog, minimum=0.0, exclusive_minimum=True,
                         maximum=MAX_WATCHDOG, unit='s')
+
+
+def _probe(folder: Path, option: str) -> None:
+    """Create ``folder`` (and parents) and write a probe file in it, or BalancerError."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix='.write-probe-') as probe:
+            probe.write(b'x')
+            probe.flush()
+            os.fsync(probe.fileno())
+    except OSError as error:
+        raise BalancerError(f'{option}: cannot write in {folder}: '
+                            f'{error.strerror or error}') from None
+
+
+def check_output_folder(path: Path, option: str, *, new: bool = False) -> Path:
+    """Check before a run that ``path`` is (or can become) a writable folder; ``new``: that it
+    does not exist yet and its parent is writable (a bag folder). Creates the parent folders."""
+    if new:
+        if path.exists() or path.is_symlink():
+            raise BalancerError(f'{option}: {path} exists already; choose a new folder')
+        _probe(path.parent, option)
+        return path
+    if path.exists() and not path.is_dir():
+        raise BalancerError(f'{option}: {path} exists and is not a folder')
+    _probe(path, option)
+    return path
+
+
+def check_output_file(path: Path, option: str) -> Path:
+    """Check before a run that ``path`` is a regular file that can be written (or can be
+    created): not a folder, not a device such as /dev/full. Creates the parent folders."""
+    if path.is_dir():
+        raise BalancerError(f'{option}: {path} is a folder, not a file')
+    if path.exists() and not path.is_file():
+        raise BalancerError(f'{option}: {path} is not a regular file')
+    if path.exists() and not os.access(path, os.W_OK):
+        raise BalancerError(f'{option}: {path} is not writable')
+    _probe(path.parent, option)
+    return path
+
+
+def write_output(path: Path, text: str, option: str) -> None:
+    """Write a result file; a failure (disk full, ...) is BalancerError naming the option."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding='utf-8')
+    except OSError as error:
+        raise BalancerError(f'{option}: cannot write {path}: {error.strerror or error}') from None
 
 
 class Progress:

@@ -17,9 +17,12 @@ from balancer_bringup_scripts.bag import write_trace_bag
 from balancer_bringup_scripts.cli_common import (
     Progress,
     add_link_arguments,
+    check_output_file,
+    check_output_folder,
     link_parameters,
     run_handler,
     watchdog,
+    write_output,
 )
 from balancer_bringup_scripts.fast_sim import ENGINES
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
@@ -79,8 +82,7 @@ def report(traces: list[tuple[str, Trace]], labels: list[Labels], args: argparse
     """Print the metrics table, write the plot (and JSON); exit code 1 if any run fell."""
     metrics = [(label, compute_metrics(trace)) for label, trace in traces]
     print(format_table(metrics))
-    out = Path(args.out) if args.out else Path('out') / name
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args, name)
     png = out / f'{name}.png'
     if len(traces) == 1:
         plot_run(traces[0][1], png, title=f'{name}: {traces[0][0]}')
@@ -108,19 +110,22 @@ def bag_folders(args: argparse.Namespace, runs: Sequence[tuple[str, object]]) ->
     root = Path(args.bag)
     folders = [root] if len(runs) == 1 else [root / label for label, _ in runs]
     for folder in folders:
-        if folder.exists():
-            raise ScenarioError(f'--bag: {folder} exists already; choose a new folder')
+        check_output_folder(folder, '--bag', new=True)
     return folders
+
+
+def output_folder(args: argparse.Namespace, name: str) -> Path:
+    """The --out folder (default out/NAME), checked writable."""
+    return check_output_folder(Path(args.out) if args.out else Path('out') / name, '--out')
 
 
 def write_json(path: Path, metrics: list[tuple[str, RunMetrics]], labels: list[Labels]) -> None:
     """One JSON object for a single run; for several, a list of objects with their labels."""
-    path.parent.mkdir(parents=True, exist_ok=True)
     if len(metrics) == 1:
         payload: object = metrics[0][1].as_dict()
     else:
         payload = [{**label, **m.as_dict()} for label, (_, m) in zip(labels, metrics, strict=True)]
-    path.write_text(json.dumps(payload, indent=2) + '\n', encoding='utf-8')
+    write_output(path, json.dumps(payload, indent=2) + '\n', '--json')
 
 
 def with_imperfections(scenario: Scenario, args: argparse.Namespace) -> Scenario:
@@ -129,9 +134,10 @@ def with_imperfections(scenario: Scenario, args: argparse.Namespace) -> Scenario
     if args.bias_deg is not None:
         bias = angle_value(f'{args.bias_deg} deg', '--bias-deg')
     link = link_parameters(args)
+    seconds = watchdog(args)  # its own errors name --watchdog
     try:
         return scenario.with_imperfections(imperfect=args.imperfect, passive_bias=bias,
-                                           link=link, watchdog=watchdog(args))
+                                           link=link, watchdog=seconds)
     except BalancerError as error:
         raise ScenarioError(f'--bias-deg: {error}') from None
 
@@ -185,7 +191,10 @@ def run_all(runs: list[tuple[Labels, Scenario]], args: argparse.Namespace, name:
     """Simulate every run, then print, plot and save their results together."""
     all_labels = [labels for labels, _ in runs]
     named = [(label_text(labels, all_labels), scenario) for labels, scenario in runs]
-    bag_folders(args, named)  # refuse an existing bag folder before the runs, not after
+    bag_folders(args, named)  # refuse an unusable output before the runs, not after
+    output_folder(args, name)
+    if args.json:
+        check_output_file(Path(args.json), '--json')
     traces = run_labelled(named, args.quiet, args.engine)
     return report(traces, all_labels, args, name)
 

@@ -8,9 +8,13 @@ by its path in the file, e.g. ``command[1].at``.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
+from pathlib import Path
 from typing import Any
 
+import yaml
+
+from balancer_plant.checks import Limits
 from balancer_plant.errors import BalancerError
 
 ANGLE_UNITS = {'rad': 1.0, 'deg': math.pi / 180.0}
@@ -18,6 +22,61 @@ ANGLE_UNITS = {'rad': 1.0, 'deg': math.pi / 180.0}
 
 class ScenarioError(BalancerError, ValueError):
     """A scenario or parameter file is malformed; the message names the file and the field."""
+
+
+MAX_FILE_BYTES = 16 * 1024 * 1024
+"""Largest scenario, params or trajectory file read (16 MiB): the shipped ones are a few kB."""
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses a mapping with the same key twice (YAML 1.2 forbids it; PyYAML
+    would silently keep the last one)."""
+
+
+def _unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode) -> dict[Hashable, Any]:
+    """A mapping node as a dict, or ConstructorError at the second occurrence of a key."""
+    seen: set[Hashable] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
+        if isinstance(key, Hashable) and key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f'duplicate key {key!r}', key_node.start_mark)
+        if isinstance(key, Hashable):
+            seen.add(key)
+    return dict(loader.construct_mapping(node, deep=True))
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping)
+
+
+def load_yaml(text: str, where: str) -> Any:
+    """Parse YAML text, refusing duplicate keys; errors name ``where`` (the file)."""
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)
+    except yaml.YAMLError as error:
+        raise ScenarioError(f'{where}: not valid YAML: {error}') from None
+
+
+def read_text_file(path: Path, where: str) -> str:
+    """A text file's contents: UTF-8, at most MAX_FILE_BYTES; errors name ``where``."""
+    try:
+        with path.open('rb') as stream:
+            data = stream.read(MAX_FILE_BYTES + 1)
+    except OSError as error:
+        raise ScenarioError(f'{where}: cannot read {path}: {error.strerror}') from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ScenarioError(f'{where}: {path} is larger than {MAX_FILE_BYTES // 2**20} MiB; '
+                            f'not a scenario, params or trajectory file')
+    try:
+        return data.decode('utf-8')
+    except UnicodeDecodeError as error:
+        raise ScenarioError(f'{where}: {path} is not UTF-8 text (byte {error.start}: '
+                            f'{error.reason})') from None
+
+
+def read_yaml_file(path: Path, where: str) -> Any:
+    """A YAML file parsed (see :func:`read_text_file`, :func:`load_yaml`)."""
+    return load_yaml(read_text_file(path, where), where)
 
 
 def angle_value(value: Any, where: str) -> float:
@@ -37,20 +96,21 @@ def angle_value(value: Any, where: str) -> float:
 
 
 def number_value(value: Any, where: str, *, unit: str = '', minimum: float = -math.inf,
-                 exclusive_minimum: bool = False, maximum: float = math.inf) -> float:
-    """A finite number within range, else ScenarioError naming the field."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+                 exclusive_minimum: bool = False, maximum: float = math.inf,
+                 reason: str = '') -> float:
+    """A finite number within range (the check of :class:`Limits`), else ScenarioError."""
+    limits = Limits(minimum, maximum, exclusive_minimum, unit=unit, reason=reason)
+    problem = limits.problem(value)
+    if problem == 'type':
         hint = f' in {unit}' if unit else ''
         raise ScenarioError(f'{where}: expected a number{hint}, got {value!r}')
-    number = float(value)
-    if not math.isfinite(number):
+    if problem == 'finite':
         raise ScenarioError(f'{where}: must be finite, got {value!r}')
-    too_low = number <= minimum if exclusive_minimum else number < minimum
-    if too_low or number > maximum:
-        relation = '>' if exclusive_minimum else '>='
-        bound = f'{relation} {minimum:g}' if too_low else f'<= {maximum:g}'
-        raise ScenarioError(f'{where}: must be {bound}{" " + unit if unit else ""}, got {number:g}')
-    return number
+    if problem:
+        why = f' ({reason})' if reason else ''
+        raise ScenarioError(f'{where}: must be {limits.bound_text(problem)}, '
+                            f'got {float(value):g}{why}')
+    return float(value)
 
 
 class Section:

@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from balancer_bringup_scripts.fields import ScenarioError
+from balancer_bringup_scripts.fields import ScenarioError, load_yaml
 from balancer_bringup_scripts.imperfections import PAPER_ENCODERS
 from balancer_bringup_scripts.profile import CommandProfile
 from balancer_bringup_scripts.reference_plan import SINE_SPACING
@@ -142,10 +142,7 @@ def params_yaml(params: GraphParams) -> str:
 
 def read_params_yaml(text: str, where: str) -> GraphParams:
     """A params file back as flat {node: {param: value}}, for --params overrides."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise ScenarioError(f'{where}: not valid YAML: {error}') from None
+    data = load_yaml(text, where)
     if not isinstance(data, dict):
         raise ScenarioError(f'{where}: expected {{node: {{ros__parameters: {{...}}}}}}')
     out: GraphParams = {}

@@ -8,22 +8,23 @@ metrics should look at. The paper's experiments ship as files in ``scenarios/``.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from balancer_bringup_scripts.fields import ScenarioError, Section, number_value
+from balancer_bringup_scripts.fields import ScenarioError, Section, number_value, read_yaml_file
 from balancer_bringup_scripts.imperfections import Imperfections, parse_imperfections
 from balancer_bringup_scripts.profile import KINDS, CommandProfile, Segment
+from balancer_bringup_scripts.trace import MAX_STEPS
 from balancer_control.registry import controller_class
 from balancer_plant.errors import BalancerError
 from balancer_plant.link_faults import MAX_DELAY, LinkParameters
 from balancer_plant.model import (
     PARAMETER_SETS,
+    RATE_LIMITS,
     TABLE1_CONTROLLER,
     JointState,
     RobotModel,
@@ -79,6 +80,7 @@ class Scenario:
             if not math.isfinite(duration) or duration <= 0:
                 raise ScenarioError(f'--duration must be a positive number of seconds, '
                                     f'got {duration}')
+            check_run_length(duration, self.control_period, '--duration')
             changed = replace(changed, duration=duration)
         return changed
 
@@ -129,6 +131,23 @@ class Scenario:
         return changed
 
 
+UNSAFE_NAME = re.compile(r'^\.|[/\\\x00-\x1f]')
+"""What a scenario name must not have: it becomes a file and folder name (out/NAME/NAME.png), so
+no path separator, no control character, no leading dot ('..', hidden files)."""
+
+
+def check_run_length(duration: float, period: float, where: str) -> None:
+    """Refuse a run shorter than one control period or longer than MAX_STEPS periods."""
+    if period > duration:
+        raise ScenarioError(f'{where}: the duration ({duration:g} s) is shorter than one control '
+                            f'period ({period:g} s): the run would have no step')
+    steps = duration / period
+    if steps > MAX_STEPS:
+        raise ScenarioError(f'{where}: {duration:g} s at a control period of {period:g} s is '
+                            f'{steps:.3g} steps, more than {MAX_STEPS:,}: the trace is held in '
+                            f'memory (160 bytes a step); run a shorter experiment')
+
+
 def shipped_scenarios() -> dict[str, Path]:
     """Name -> file of the scenarios that ship with the package."""
     folder = resources.files('balancer_bringup_scripts') / 'scenarios'
@@ -145,12 +164,7 @@ def load_scenario(name_or_path: str) -> Scenario:
     elif not path.is_file():
         raise ScenarioError(f'no scenario {name_or_path!r}: not a shipped name '
                             f'({", ".join(sorted(shipped))}) and no such file')
-    try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except yaml.YAMLError as error:
-        raise ScenarioError(f'{path}: not valid YAML: {error}') from None
-    except OSError as error:
-        raise ScenarioError(f'{path}: cannot read: {error.strerror}') from None
+    data = read_yaml_file(path, str(path))
     try:
         return parse_scenario(data, default_name=path.stem, source=str(path))
     except ScenarioError as error:
@@ -237,10 +251,14 @@ def parse_scenario(data: Any, *, default_name: str = 'scenario', source: str = '
     """Validate a parsed scenario mapping; every error names its field."""
     top = Section(data, '')
     name = top.text('name', default_name)
+    if not name or len(name) > 100 or UNSAFE_NAME.search(name):
+        raise ScenarioError(f'name: {name!r} is not a plain file name (no / or \\, no leading '
+                            f'dot, at most 100 characters): it names the output files')
     description = top.text('description', '')
     duration = top.number('duration', minimum=0.0, exclusive_minimum=True, unit='s')
     period = top.number('control_period', 0.001, minimum=0.0, exclusive_minimum=True,
                         maximum=0.1, unit='s')
+    check_run_length(duration, period, 'duration')
     substeps_value = top.number('substeps', 1, minimum=1, maximum=1000)
     if substeps_value != int(substeps_value):
         raise ScenarioError(f'substeps: must be a whole number, got {substeps_value:g}')
@@ -272,8 +290,10 @@ def parse_scenario(data: Any, *, default_name: str = 'scenario', source: str = '
             raise ScenarioError(f'initial_state.q1: {error}') from None
     else:
         q1 = Section({'q1': q1_raw}, 'initial_state').angle('q1')
-    state = JointState(q1, q2, init.number('q1_dot', 0.0, unit='rad/s'),
-                       init.number('q2_dot', 0.0, unit='rad/s'))
+    rates = {'minimum': RATE_LIMITS.minimum, 'maximum': RATE_LIMITS.maximum,
+             'unit': RATE_LIMITS.unit, 'reason': RATE_LIMITS.reason}
+    state = JointState(q1, q2, init.number('q1_dot', 0.0, **rates),
+                       init.number('q2_dot', 0.0, **rates))
     init.finish()
 
     command = parse_command(top.raw('command', []), q2)

@@ -39,6 +39,11 @@ SERIES: tuple[tuple[str, str, str], ...] = (
 )
 """Name, unit and meaning of every column of a trace."""
 
+MAX_STEPS = 1_000_000
+"""Most control periods one run may have (duration / control_period): a trace is held in memory,
+8 bytes per column per step, so 1e6 steps is 160 MB (and the offline simulator's buffers as much
+again); 1000 s at the paper's 1 ms period. A longer experiment is several runs."""
+
 
 @dataclass
 class StepWindow:

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from balancer_plant.errors import ParameterError, TargetError
+from balancer_plant.checks import check_number
+from balancer_plant.errors import TargetError
 from balancer_plant.model import RobotModel
 
 NEUTRAL_TOLERANCE = 1e-3
@@ -45,13 +46,16 @@ class BalanceCoefficients:
     """Acceleration of gravity of the model (m/s^2)."""
 
 
+MAX_POLE = 1e3
+"""Largest pole magnitude p (1/s): the gains grow as p^4 (eq 23) and overflow a float near 1e77;
+poles beyond 1000/s are far past what a 1 ms control period can realise anyway."""
+
+
 def validate_pole(pole: float) -> float:
     """``pole`` as a float if it is a usable magnitude p (poles at -p), else ParameterError."""
-    if isinstance(pole, bool) or not isinstance(pole, (int, float)) or not math.isfinite(pole):
-        raise ParameterError(f'pole must be a finite number, got {pole!r}')
-    if pole <= 0:
-        raise ParameterError(f'pole must be positive (the poles are placed at -pole), got {pole}')
-    return float(pole)
+    return check_number('pole', pole, minimum=0.0, exclusive_minimum=True, maximum=MAX_POLE,
+                        unit='1/s', reason='the poles are placed at -pole; the gains grow as '
+                        'pole^4')
 
 
 def balance_coefficients(model: RobotModel, q2d: float) -> BalanceCoefficients:

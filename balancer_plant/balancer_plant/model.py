@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any, NamedTuple
 
 from balancer_plant import dynamics
+from balancer_plant.checks import Limits
 from balancer_plant.errors import ParameterError, TargetError
 
 STANDARD_GRAVITY = 9.81
@@ -34,6 +35,30 @@ class JointState(NamedTuple):
     q2: float
     q1_dot: float
     q2_dot: float
+
+
+_MASS = Limits(0.0, 1e3, exclusive_minimum=True, unit='kg',
+               reason='a tabletop to a human-sized robot; larger is a typo')
+_LENGTH = Limits(0.0, 100.0, exclusive_minimum=True, unit='m',
+                 reason='a link of up to 100 m; larger is a typo')
+_INERTIA = Limits(0.0, 1e4, exclusive_minimum=True, unit='kg m^2',
+                  reason='the inertia of a 1000 kg, 10 m link is of this order')
+ROBOT_LIMITS: dict[str, Limits] = {
+    'm1': _MASS, 'm2': _MASS, 'l1': _LENGTH, 'lc1': _LENGTH, 'l2': _LENGTH, 'lc2': _LENGTH,
+    'I1': _INERTIA, 'I2': _INERTIA,
+    'g': Limits(0.0, 100.0, exclusive_minimum=True, unit='m/s^2',
+                reason='up to about 10 g; a balancer needs gravity > 0'),
+    'hip_inertia': Limits(0.0, 1e4, unit='kg m^2',
+                          reason='zero for the bare mechanism; a rotor inertia x ratio^2'),
+}
+"""The range of each robot parameter (docs/scenarios.md): finite, physically meaningful, and far
+from where the dynamics (eqs 1-5) overflow a float."""
+MAX_RATE = 100.0
+"""Largest initial joint rate |q_dot| (rad/s): about 16 turns a second, far beyond any balancing
+motion; the dynamics' centripetal terms (q_dot^2) overflow long before 1e300."""
+RATE_LIMITS = Limits(-MAX_RATE, MAX_RATE, unit='rad/s',
+                     reason='about 16 turns a second, far beyond any balancing motion')
+"""The range of an initial joint rate (scenario ``initial_state``, plant ``initial.*_dot``)."""
 
 
 @dataclass(frozen=True)
@@ -68,14 +93,10 @@ class RobotParameters:
 
     def __post_init__(self) -> None:
         for item in fields(self):
-            value = getattr(self, item.name)
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise ParameterError(f'robot parameter {item.name} must be a number, got {value!r}')
-            if not math.isfinite(value):
-                raise ParameterError(f'robot parameter {item.name} must be finite, got {value}')
-            minimum_zero = item.name in ('hip_inertia',)
-            if value < 0 or (value == 0 and not minimum_zero):
-                raise ParameterError(f'robot parameter {item.name} must be positive, got {value}')
+            message = ROBOT_LIMITS[item.name].message(f'robot parameter {item.name}',
+                                                      getattr(self, item.name))
+            if message:
+                raise ParameterError(message)
         if self.lc1 > self.l1:
             raise ParameterError(f'lc1 ({self.lc1} m) must not exceed l1 ({self.l1} m)')
         if self.lc2 > self.l2:

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from balancer_plant.checks import Limits
 from balancer_plant.errors import ParameterError
 
 Value = bool | int | float | str
@@ -32,16 +33,27 @@ class Param:
     read_only: bool = True
     """True for what builds a node (robot, initial state); False for run-time tunables."""
 
+    def limits(self) -> Limits:
+        """The range of a numeric parameter."""
+        return Limits(self.minimum, self.maximum, self.exclusive_minimum, unit=self.unit)
+
     def problem(self, value: Any) -> str:
-        """Why ``value`` is refused, or '' if it is fine."""
-        if isinstance(value, float) and not math.isfinite(value):
-            return f'{self.name} must be finite, got {value}'
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            low = value <= self.minimum if self.exclusive_minimum else value < self.minimum
-            if low or value > self.maximum:
-                left = '(' if self.exclusive_minimum else '['
-                return (f'{self.name} = {value:g} {self.unit} is outside {left}{self.minimum:g}, '
-                        f'{self.maximum:g}]: {self.description}')
+        """Why ``value`` is refused, or '' if it is fine (the range check of :class:`Limits`)."""
+        numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+        wanted = type(self.default)
+        if wanted in (int, float) and not numeric:
+            return f'{self.name} must be a number ({self.unit or "no unit"}), got {value!r}'
+        if wanted in (bool, str) and not isinstance(value, wanted):
+            return f'{self.name} must be {"true or false" if wanted is bool else "text"}, ' \
+                   f'got {value!r}'
+        if numeric:
+            limits = self.limits()
+            problem = limits.problem(value)
+            if problem == 'finite':
+                return f'{self.name} must be finite, got {value}'
+            if problem:
+                return (f'{self.name} = {value:g} {self.unit} is outside {limits.interval()}: '
+                        f'{self.description}')
         if self.choices and value not in self.choices:
             return f'{self.name} = {value!r} is not one of: {", ".join(self.choices)}'
         return ''

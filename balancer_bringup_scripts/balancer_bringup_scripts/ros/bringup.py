@@ -40,12 +40,14 @@ from balancer_bringup_scripts.bag import read_rejections, read_trace_bag, run_in
 from balancer_bringup_scripts.cli_common import (
     Progress,
     add_link_arguments,
+    check_output_file,
+    check_output_folder,
     link_parameters,
     watchdog,
 )
 from balancer_bringup_scripts.cli_sim import write_json
 from balancer_bringup_scripts.command_timing import read_command_timing
-from balancer_bringup_scripts.fields import ScenarioError, angle_value
+from balancer_bringup_scripts.fields import ScenarioError, angle_value, read_text_file
 from balancer_bringup_scripts.graph_params import (
     CONTROLLER,
     LINK,
@@ -522,6 +524,10 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path | Non
     forever = args.duration is not None and args.duration == 0
     scenario = load_scenario(args.scenario).with_overrides(
         controller=args.controller, duration=None if forever else args.duration)
+    if scenario.sweep is not None:
+        raise ScenarioError(f'{scenario.name} sweeps {scenario.sweep[0]} over '
+                            f'{len(scenario.sweep[1])} values: a sweep is an offline experiment '
+                            f'(balancer-sim run {args.scenario}); the graph runs one scenario')
     bias = None if args.bias_deg is None else angle_value(f'{args.bias_deg} deg', '--bias-deg')
     scenario = scenario.with_imperfections(imperfect=args.imperfect, passive_bias=bias,
                                            link=link_parameters(args), watchdog=watchdog(args))
@@ -529,22 +535,45 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path | Non
     params = graph_params(scenario, mode=mode, run_forever=forever)
     if args.params:
         path = Path(args.params)
-        try:
-            text = path.read_text(encoding='utf-8')
-        except OSError as error:
-            raise ScenarioError(f'--params: cannot read {path}: {error.strerror}') from None
-        params = merged(params, read_params_yaml(text, str(path)))
+        text = read_text_file(path, '--params')
+        overrides = read_params_yaml(text, f'--params {path}')
+        check_overrides(overrides, str(params[CONTROLLER]['controller']), f'--params {path}')
+        params = merged(params, overrides)
     if not math.isfinite(float(params[PLANT]['duration'])):
         raise ScenarioError('--duration must be finite')
     if args.no_bag and args.bag:
         raise ScenarioError('--bag and --no-bag exclude each other')
     stamp = time.strftime('%Y%m%d-%H%M%S')
     bag = Path(args.bag) if args.bag else Path('out') / scenario.name / f'bag-{stamp}'
+    if args.json:
+        check_output_file(Path(args.json), '--json')
     if args.no_bag:
         return scenario, params, None
-    if bag.exists():
-        raise ScenarioError(f'--bag: {bag} exists already; choose a new folder')
+    check_output_folder(bag, '--bag', new=True)
     return scenario, params, bag
+
+
+def check_overrides(overrides: GraphParams, controller: str, where: str) -> None:
+    """Refuse a --params entry a node does not declare, or a value its range refuses, before any
+    node starts (a node would refuse it at start, and the run would end with exit 3)."""
+    from balancer_bringup_scripts.ros import reference_node  # noqa: PLC0415
+    from balancer_control.ros import controller_node, sensor_node  # noqa: PLC0415
+    from balancer_plant.ros import link_node, plant_node  # noqa: PLC0415
+
+    tables = {PLANT: plant_node.PARAMS, SENSORS: sensor_node.PARAMS,
+              CONTROLLER: controller_node.node_params(controller),
+              REFERENCE: reference_node.PARAMS, LINK: link_node.PARAMS}
+    for node, values in overrides.items():
+        declared = {param.name: param for param in tables[node]}
+        for name, value in values.items():
+            if name == 'use_sim_time':
+                continue
+            if name not in declared:
+                raise ScenarioError(f'{where}: node {node} has no parameter {name!r} '
+                                    f'(see balancer-{node} --help or docs/ros_graph.md)')
+            reason = declared[name].problem(value)
+            if reason:
+                raise ScenarioError(f'{where}: {node}: {reason}')
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -580,8 +609,15 @@ def report(result: RunResult, scenario: Scenario, controller: str,
     if result.stepping_s > 0 and result.steps:
         print(f'stepped in {result.stepping_s:.2f} s wall '
               f'({result.real_time_factor(scenario.control_period):.2f}x real time)')
+    metrics: RunMetrics | None = None
     if len(trace) and result.bag is not None:
-        metrics = compute_metrics(trace)
+        try:
+            metrics = compute_metrics(trace)
+        except BalancerError as error:
+            # e.g. a real-time run whose first command never came: report the fault and the
+            # fall below, not a metric's complaint about the missing command.
+            print(f'no metrics: {error}', file=sys.stderr)
+    if metrics is not None and result.bag is not None:
         print(format_table([(controller, metrics)]))
         print(command_summary(metrics, len(trace), result.link, scenario))
         timing = read_command_timing(result.bag).describe()

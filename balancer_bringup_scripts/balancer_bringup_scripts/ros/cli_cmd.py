@@ -19,7 +19,6 @@ from typing import Any
 import rclpy
 import rclpy.duration
 import rclpy.task
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -29,7 +28,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from balancer_bringup_scripts.cli_sim import cli_angle
-from balancer_bringup_scripts.fields import ScenarioError
+from balancer_bringup_scripts.fields import ScenarioError, load_yaml, read_yaml_file
 from balancer_bringup_scripts.graph_params import CONTROLLER
 from balancer_bringup_scripts.profile import CommandProfile, Segment
 from balancer_bringup_scripts.reference_plan import profile_entries
@@ -71,10 +70,7 @@ def positive(text: str) -> float:
 
 def trajectory_from_file(path: Path) -> Trajectory:
     """A trajectory file: {joint_names: [hip], points: [{time_from_start, positions, ...}]}."""
-    try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except (OSError, yaml.YAMLError) as error:
-        raise ScenarioError(f'--file {path}: cannot read: {error}') from None
+    data = read_yaml_file(path, f'--file {path}')
     if not isinstance(data, dict) or not isinstance(data.get('points'), list):
         raise ScenarioError(f'--file {path}: expected a mapping with joint_names and points')
     points = data['points']
@@ -196,7 +192,7 @@ class RefusedError(BalancerError):
 
 def parameter_value(text: str) -> Any:
     """A parameter value typed on the command line: YAML scalar (1, 1.5, true, text)."""
-    value = yaml.safe_load(text)
+    value = load_yaml(text, 'parameter value')
     if isinstance(value, (list, dict)) or value is None:
         raise ScenarioError(f'parameter value must be a number, true/false or text, got {text!r}')
     return value

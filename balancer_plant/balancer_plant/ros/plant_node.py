@@ -32,7 +32,13 @@ from balancer_plant.actuated_plant import ServoPlant
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.fall import fall_reason
 from balancer_plant.latency import CommandLatency
-from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
+from balancer_plant.model import (
+    MAX_RATE,
+    TABLE1_SIMULATOR,
+    JointState,
+    RobotModel,
+    RobotParameters,
+)
 from balancer_plant.motor import ActuatorParameters
 from balancer_plant.param_tree import UNITS, flatten, rebuild
 from balancer_plant.parameters import Param, Value
@@ -94,8 +100,10 @@ PARAMS: list[Param] = [
           maximum=1_000_000, read_only=False),
     Param('initial.q1', _UPRIGHT_Q1, 'rad', 'initial passive-joint angle from the ground'),
     Param('initial.q2', 0.0, 'rad', 'initial hip angle'),
-    Param('initial.q1_dot', 0.0, 'rad/s', 'initial passive-joint velocity'),
-    Param('initial.q2_dot', 0.0, 'rad/s', 'initial hip velocity'),
+    Param('initial.q1_dot', 0.0, 'rad/s', 'initial passive-joint velocity', minimum=-MAX_RATE,
+          maximum=MAX_RATE),
+    Param('initial.q2_dot', 0.0, 'rad/s', 'initial hip velocity', minimum=-MAX_RATE,
+          maximum=MAX_RATE),
     Param('actuator.enabled', False, '', 'DC motor + gearbox + PI velocity servo of Sect. 7.2 v '
           '(the command is then a hip velocity)'),
     *_dataclass_params(flatten(TABLE1_SIMULATOR, 'robot'), 'true robot, Table 1'),
