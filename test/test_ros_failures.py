@@ -123,3 +123,20 @@ def test_the_bringup_reports_a_safe_state_and_a_fall_and_exits_3(
     assert 'link: delay 0 ms, loss 5 % (seed 0): 200 sent, 7 dropped (3.5 %)' in out
     assert '"missing_commands": 0' in (tmp_path / 'metrics.json').read_text()
     assert graph_params(linked, mode='realtime')[PLANT]['command_watchdog'] == COMMAND_WATCHDOG
+
+
+def test_a_run_without_a_first_command_reports_the_watchdog_and_the_fall(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = load_scenario('straighten')
+    trace = offline(scenario)
+    trace.q2_ref[:] = math.nan  # in real time, no command ever reached the plant
+    trace.fall_time, trace.fall_reason = 0.2, 'the tip of link 2 touched the ground'
+    fault = 'command watchdog: no fresh command for more than 0.05 s'
+    write_trace_bag(offline(scenario), tmp_path / 'bag')
+    result = RunResult(tmp_path / 'bag', trace, fault, steps=len(trace))
+    assert report(result, scenario, 'angular_momentum') == 3
+    out, err = capsys.readouterr()
+    assert f'error: {fault}' in err
+    assert 'FELL at t = 0.200 s' in err
+    assert "no metrics: trace column 'q2_ref'" in err  # said, but not instead of the fault
+    assert 'settling time' not in out

@@ -355,6 +355,9 @@ class Graph:
             if status.fault:
                 outcome.append(str(status.fault))
                 return True
+            if self.recorder.stopped:  # the disk is full: end with the bag complete so far
+                outcome.append(self.recorder.stopped)
+                return True
             if progress is not None and not forever:
                 progress((status.step + 1) / samples)
             return bool(status.fallen) or (not forever and status.step >= samples - 1)
@@ -589,10 +592,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         result = run_graph(scenario, params, bag, single_process=args.single_process,
                            progress=Progress(label) if long_run else None)
+    except BalancerError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 3
+    try:
         return report(result, scenario, str(params[CONTROLLER]['controller']),
                       Path(args.json) if args.json else None)
     except BalancerError as error:
         print(f'error: {error}', file=sys.stderr)
+        return 3
+    except OSError as error:  # the plot or the JSON after the run: e.g. the disk filled up
+        print(f'error: cannot write the results: {error.strerror or error} '
+              f'({error.filename or "?"})', file=sys.stderr)
         return 3
 
 

@@ -23,6 +23,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag_types import balancer_typestore
+from balancer_bringup_scripts.disk_guard import DiskGuard
 from balancer_plant.ros.qos import SCHEDULE_QOS
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
@@ -75,10 +76,16 @@ class Recorder(Node):
         self.folder = folder
         self.store = balancer_typestore()
         self.writer: Writer | None = None
+        self.guard: DiskGuard | None = None
+        """Stops the recording before the disk is full (see :attr:`stopped`)."""
         if folder is not None:
             if folder.exists():
                 raise BagError(f'bag folder {folder} exists already; choose a new one')
             folder.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                self.guard = DiskGuard(folder)
+            except OSError as error:
+                raise BagError(f'--bag: {error.strerror}') from None
             self.writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
             self.writer.open()
         self.counts: Counter[str] = Counter()
@@ -132,11 +139,25 @@ class Recorder(Node):
             return 0
         return int(status.step) + (0 if status.fallen or status.fault else 1)
 
+    @property
+    def stopped(self) -> str:
+        """Why the recording stopped before the run's end ('' if it did not): a full disk."""
+        return '' if self.guard is None else self.guard.full
+
     def _writer_for(self, topic: str) -> Any:
         connection = self.connections[topic]
         assert self.writer is not None
-        write = self.writer.write
+        assert self.guard is not None
+        write_bag = self.writer.write
+        guard = self.guard
         counts = self.counts
+
+        def write(connection: Any, ns: int, raw: bytes) -> None:
+            if guard.room():
+                try:
+                    write_bag(connection, ns, raw)
+                except OSError as error:  # the guard's margin was not enough: say so, stop
+                    guard.full = f'cannot write the bag: {error.strerror or error}'
 
         if topic in LOGGED_AT_ARRIVAL:
             def record(raw: bytes) -> None:
@@ -158,6 +179,18 @@ class Recorder(Node):
         """Write the run's /run_info message and metadata, and close the bag (if recording)."""
         if self.writer is None:
             return None
+        assert self.guard is not None
+        self.guard.release()
+        try:
+            self._close_bag(run_info)
+        except OSError as error:
+            raise BagError(f'{self.folder}: the bag could not be closed ({error.strerror}); '
+                           f'balancer-bag repair {self.folder} recovers what it holds') from None
+        return self.folder
+
+    def _close_bag(self, run_info: str) -> None:
+        """Write /run_info, the summary and metadata.yaml."""
+        assert self.writer is not None
         connection = self.writer.add_connection(RUN_INFO, GRAPH_TOPIC_TYPES[RUN_INFO],
                                                 typestore=self.store,
                                                 offered_qos_profiles=[LATCHED])
@@ -166,4 +199,3 @@ class Recorder(Node):
                                                                   GRAPH_TOPIC_TYPES[RUN_INFO]))
         self.writer.set_custom_data(RUN_INFO_KEY, run_info)
         self.writer.close()
-        return self.folder
