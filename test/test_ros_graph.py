@@ -275,6 +275,47 @@ def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
     assert not trace.fell
 
 
+def test_a_bringup_killed_with_sigkill_takes_its_children_with_it(tmp_path: Path) -> None:
+    """kill -9 of the bringup (it can run no handler): the kernel's parent-death signal ends
+    every node process (issue 14, item 5); the bag is left for balancer-bag repair."""
+    bag = tmp_path / 'bag'
+    bringup, children = open_ended_bringup(bag)
+    bringup.kill()
+    bringup.communicate(timeout=30)
+    deadline = time.monotonic() + 10.0
+    while any(Path(f'/proc/{pid}').exists() for pid in children) and \
+            time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = [pid for pid in children if Path(f'/proc/{pid}').exists()
+            and Path(f'/proc/{pid}/stat').read_text().split()[2] != 'Z']
+    assert not left, f'children {left} outlived a killed bringup'
+
+
+def test_a_second_graph_on_the_same_domain_is_refused_and_the_first_bag_stays_whole(
+        tmp_path: Path) -> None:
+    """Two bringups on one ROS domain (issue 14, item 5): the second refuses before any of its
+    nodes starts, with exit 3 and the reason; the first run goes on, and its bag has one row
+    per step the plant integrated."""
+    bag = tmp_path / 'bag'
+    first, children = open_ended_bringup(bag)
+    try:
+        second = subprocess.run(
+            [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', 'straighten',
+             '--duration', '0.5', '--no-bag', '--quiet'],
+            capture_output=True, text=True, cwd=tmp_path, timeout=120, check=False)
+        first.send_signal(signal.SIGINT)
+        output, _ = first.communicate(timeout=60)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert second.returncode == 3, second.stderr
+    assert 'another balancer graph is running on ROS domain' in second.stderr
+    assert first.returncode == 0, output
+    trace = read_trace_bag(bag)
+    assert len(trace) > 0
+    assert np.all(np.diff(trace.t) > 0)  # one row per step: no second plant's rows
+
+
 FALLING = ('duration: 3\ninitial_state: {q1: 60 deg, q2: 0}\ncontroller: {params: {pole: 2}}\n'
            'command: [{at: 0, step: 0.1}]\n')
 

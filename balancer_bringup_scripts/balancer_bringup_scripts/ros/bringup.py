@@ -71,6 +71,7 @@ from balancer_bringup_scripts.sim import step_window
 from balancer_bringup_scripts.trace import Trace
 from balancer_control.reference_schedule import Setpoint
 from balancer_plant.errors import BalancerError
+from balancer_plant.lifetime import PARENT_ENV
 from balancer_plant.ros.link_node import LINK_INPUT
 from balancer_plant.topics import (
     CONTROLLER_STATE,
@@ -98,6 +99,11 @@ CONNECT_TIMEOUT = 60.0
 """Bound (s) on discovery, on the reference reaching the controller, and on draining the bag."""
 ANSWER_TIMEOUT = 2.0
 """How long (s) a status request may go unanswered before it is asked again."""
+
+
+DISCOVERY_WAIT = 0.5
+"""How long (s) the bringup looks for another graph on its ROS domain before starting its nodes
+(DDS discovery on loopback takes tens of ms); a graph found later is caught at connect."""
 
 
 class GraphError(BalancerError):
@@ -141,8 +147,8 @@ class Children:
             command = [sys.executable, '-m', MODULES[name], '--ros-args', '--params-file',
                        str(self.params_file), '-r', f'__node:={name}',
                        *(extra or {}).get(name, [])]
-            self.processes[name] = subprocess.Popen(command, env=self.env,
-                                                    start_new_session=True)
+            env = {**self.env, PARENT_ENV: str(os.getpid())}  # the node dies with us
+            self.processes[name] = subprocess.Popen(command, env=env, start_new_session=True)
 
     def dead(self) -> str:
         """'' while every node runs, else which one exited and how."""
@@ -238,8 +244,32 @@ class Graph:
         if problem:
             raise GraphError(problem[0])
 
+    def foreign_graph(self, own: int) -> str:
+        """Why another balancer graph seems to share this ROS domain ('' if none): more than
+        ``own`` publishers of /joint_states or /plant_status, which only a plant publishes."""
+        for topic in (JOINT_STATES, PLANT_STATUS):
+            count = self.client_node.count_publishers(topic)
+            if count > own:
+                domain = os.environ.get('ROS_DOMAIN_ID', '0')
+                return (f'another balancer graph is running on ROS domain {domain} '
+                        f'({count} publishers of {topic}): stop it, or run this one with '
+                        f'another ROS_DOMAIN_ID (0-101)')
+        return ''
+
+    def check_domain(self, wait: float = DISCOVERY_WAIT) -> None:
+        """Refuse to start where another graph already runs: wait ``wait`` s for discovery."""
+        found: list[str] = []
+
+        def seen_or_waited(until: float = time.monotonic() + wait) -> bool:
+            found.append(self.foreign_graph(0))
+            return bool(found[-1]) or time.monotonic() > until
+        self.wait_for(seen_or_waited, wait + CONNECT_TIMEOUT, 'discovery')
+        if found and found[-1]:
+            raise GraphError(found[-1])
+
     def start_nodes(self) -> None:
         """Start the four nodes (processes, or node objects in this executor)."""
+        self.check_domain()
         if self.single_process:
             from balancer_bringup_scripts.ros.reference_node import ReferenceNode  # noqa: PLC0415
             from balancer_control.ros.controller_node import ControllerNode  # noqa: PLC0415
@@ -290,6 +320,9 @@ class Graph:
             return all(node.count_subscribers(topic) >= count and node.count_publishers(topic)
                        for topic, count in needed.items())
         self.wait_for(matched, CONNECT_TIMEOUT, 'the graph to connect')
+        foreign = self.foreign_graph(1)  # one started meanwhile: refuse before the first step
+        if foreign:
+            raise GraphError(foreign)
         entries = profile_entries(self.scenario.command,
                                   float(self.params[REFERENCE]['sine_spacing']))
         setpoints = sum(isinstance(e, Setpoint) for e in entries)

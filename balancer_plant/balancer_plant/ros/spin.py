@@ -17,12 +17,14 @@ from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from balancer_plant.errors import BalancerError
+from balancer_plant.lifetime import die_with_parent
 
 
 def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
              argv: Sequence[str] | None = None,
              add_arguments: Callable[[argparse.ArgumentParser], None] | None = None) -> int:
     """The node main(): init rclpy, build the node, spin; errors -> `error: ...`, exit 2."""
+    die_with_parent()  # started by a bringup: never outlive it, even if it is killed
     args = list(sys.argv if argv is None else argv)
     parser = argparse.ArgumentParser(description=description)
     if add_arguments is not None:
