@@ -297,7 +297,7 @@ def test_a_second_graph_on_the_same_domain_is_refused_and_the_first_bag_stays_wh
     nodes starts, with exit 3 and the reason; the first run goes on, and its bag has one row
     per step the plant integrated."""
     bag = tmp_path / 'bag'
-    first, children = open_ended_bringup(bag)
+    first, _ = open_ended_bringup(bag)
     try:
         second = subprocess.run(
             [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', 'straighten',
