@@ -6,7 +6,7 @@ import csv
 import json
 import subprocess
 import sys
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -338,3 +338,57 @@ def test_no_msg_files_anywhere_names_the_places_searched(monkeypatch: pytest.Mon
                         lambda: [tmp_path / 'nowhere'])
     with pytest.raises(MessageDefinitionError, match='nowhere'):
         msg_folder()
+
+
+def write_spoofed_bag(folder: Path, trace: Trace) -> None:
+    """The trace's bag as a recorder on a domain with a stranger: after each real step 100, a
+    JointState of 200 000 names at a stamp between steps, one without the joints, a second
+    /joint_states and /plant_status for step 100 with wrong values."""
+    store = balancer_typestore()
+    with Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {topic: writer.add_connection(topic, msgtype, typestore=store)
+                       for topic, msgtype in TOPIC_TYPES.items()}
+
+        def write(topic: str, ns: int, message: Any) -> None:
+            writer.write(connections[topic], ns, store.serialize_cdr(message, TOPIC_TYPES[topic]))
+        for topic, ns, message in row_messages(trace, store):
+            write(topic, ns, message)
+            row: Any = message
+            if topic == PLANT_STATUS and row.step == 100:
+                joints: Any = store.types[TOPIC_TYPES[JOINT_STATES]]
+                header = row.header
+                wide = joints(header=header, name=[f'j{i}' for i in range(200_000)],
+                              position=np.zeros(200_000), velocity=np.zeros(0),
+                              effort=np.zeros(0))
+                write(JOINT_STATES, ns + 500_000, wide)  # between two steps
+                write(JOINT_STATES, ns, joints(header=header, name=['x'], position=np.zeros(1),
+                                               velocity=np.zeros(1), effort=np.zeros(1)))
+                write(JOINT_STATES, ns, joints(header=header, name=['foot', 'hip'],
+                                               position=np.array([9.0, 9.0]),
+                                               velocity=np.zeros(2), effort=np.zeros(2)))
+                row.hip_torque = 1e6
+                write(PLANT_STATUS, ns, row)
+
+
+def test_strangers_messages_change_neither_metrics_nor_export(tmp_path: Path, trace: Trace,
+                                                             bag: Path) -> None:
+    write_spoofed_bag(tmp_path / 'spoofed', trace)
+    rebuilt = read_trace_bag(tmp_path / 'spoofed')
+    assert len(rebuilt) == len(trace)  # one row per step of the plant, nothing added
+    np.testing.assert_array_equal(rebuilt.q1, trace.q1)
+    np.testing.assert_array_equal(rebuilt.hip_torque, trace.hip_torque)
+    clean = read_trace_bag(bag)
+    clean.extra.clear()
+    assert compute_metrics(rebuilt) == compute_metrics(replace(clean, scenario='', controller='',
+                                                              step=None))
+    ignored = rebuilt.extra['ignored_messages']
+    assert '2 on /joint_states (malformed)' in ignored  # no joints; 200 000 names, no rates
+    assert '1 on /joint_states (a second message for one step)' in ignored
+    assert '1 on /plant_status (a second message for one step)' in ignored
+    paths = export_csv(tmp_path / 'spoofed', tmp_path / 'csv')
+    with (tmp_path / 'csv' / 'joint_states.csv').open() as stream:
+        rows = list(csv.DictReader(stream))
+    assert len(rows) == len(trace) + 2  # the foreign same-width rows are kept as recorded...
+    assert len(rows[0]) < 20  # ... but the 200 000-name one is left out, and said so
+    assert sum(path.stat().st_size for path in paths) < 10 * 2**20
+    assert '/joint_states: 1 message(s) too wide' in (tmp_path / 'csv' / 'skipped.txt').read_text()

@@ -10,10 +10,12 @@ Pure Python (rosbags), no rclpy.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import itertools
 import json
 import math
+from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
@@ -266,11 +268,18 @@ class TopicSamples:
     stamps: list[int] = field(default_factory=list)
     columns: dict[str, list[float]] = field(default_factory=dict)
 
-    def add(self, stamp: int, values: dict[str, float]) -> None:
-        """Append one message's values."""
+    seen: set[int] = field(default_factory=set)
+
+    def add(self, stamp: int, values: dict[str, float]) -> bool:
+        """Append one message's values; False (and nothing kept) for a second message with the
+        same stamp: one step has one message per topic, the first recorded."""
+        if stamp in self.seen:
+            return False
+        self.seen.add(stamp)
         self.stamps.append(stamp)
         for name, value in values.items():
             self.columns.setdefault(name, []).append(value)
+        return True
 
     def held(self, name: str, at: npt.NDArray[np.int64]) -> FloatArray:
         """Column ``name`` at stamps ``at`` (zero-order hold; NaN before the first message)."""
@@ -293,31 +302,48 @@ def read_trace_bag(folder: Path) -> Trace:
         info_text = run_info_text(reader)
         fall: tuple[float, str] | None = None
         samples = {topic: TopicSamples() for topic in REQUIRED_TOPICS}
+        ignored: Counter[str] = Counter()
         wanted = [c for c in reader.connections if c.topic in REQUIRED_TOPICS]
         for connection, _, raw in reader.messages(connections=wanted):
-            message: Any = reader.deserialize(raw, connection.msgtype)
             topic = connection.topic
-            stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
-            if topic in JOINT_TOPICS:
-                samples[topic].add(stamp, joint_values(message, JOINT_TOPICS[topic], topic))
-            else:
-                samples[topic].add(stamp, {
-                    column: float(getattr(message, name, 0.0) if name in NEWER_FIELDS
-                                  else getattr(message, name))
-                    for name, column in SCALAR_TOPICS[topic]})
+            try:
+                message: Any = reader.deserialize(raw, connection.msgtype)
+                stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+                if topic in JOINT_TOPICS:
+                    carried = joint_values(message, JOINT_TOPICS[topic], topic)
+                else:
+                    carried = {column: float(getattr(message, name, 0.0) if name in NEWER_FIELDS
+                                            else getattr(message, name))
+                              for name, column in SCALAR_TOPICS[topic]}
+            except (BagError, ValueError, TypeError, AttributeError, IndexError):
+                ignored[f'{topic} (malformed)'] += 1  # a stranger's or a refused message
+                continue
+            if not samples[topic].add(stamp, carried):
+                ignored[f'{topic} (a second message for one step)'] += 1
+                continue
             if topic == PLANT_STATUS and message.fallen and fall is None:
                 fall = (float(message.sim_time), str(message.fall_reason))
     meta = parse_run_info(info_text, str(folder)) if info_text is not None else {}
     if not meta and fall is not None:
         meta = {'fall_time': fall[0], 'fall_reason': fall[1]}
     rows = np.asarray(samples[JOINT_STATES].stamps, dtype=np.int64)
-    # A row is complete once the plant's status for it is in: a bag cut short (a stop, a kill)
-    # can end between a step's joint states and its status.
-    statuses = samples[PLANT_STATUS].stamps
-    rows = rows[rows <= max(statuses)] if statuses else rows[:0]
+    # A row is a step the plant integrated: its joint states and its status (same stamp). A bag
+    # cut short (a stop, a kill) can end between the two; a stranger's message at a stamp that
+    # is no step of the plant's is not a row.
+    statuses = np.asarray(samples[PLANT_STATUS].stamps, dtype=np.int64)
+    on_steps = np.isin(rows, statuses)
+    last = statuses.max() if len(statuses) else -1
+    stray = int(np.count_nonzero(~on_steps & (rows < last)))
+    if stray:
+        ignored[f'{JOINT_STATES} (not at a step of the plant)'] += stray
+    rows = np.sort(rows[on_steps])
     values: dict[str, Any] = {name: samples[topic].held(name, rows)
                               for name, topic in COLUMN_SOURCES.items()}
-    return Trace(**values, **meta)
+    trace = Trace(**values, **meta)
+    if ignored:
+        trace.extra['ignored_messages'] = ', '.join(f'{count} on {what}'
+                                                    for what, count in sorted(ignored.items()))
+    return trace
 
 
 def joint_values(message: Any, columns: JointColumns, topic: str) -> dict[str, float]:
@@ -442,28 +468,78 @@ def format_stamp(ns: int) -> str:
     return f'{ns / 1e9:.9f} s ({date})'
 
 
+MAX_EXPORT_FIELDS = 1024
+"""Most fields one message may flatten to in an export (a JointState of the graph has 8, a
+/diagnostics array a few dozen): a longer one, such as a stranger's JointState with 200 000
+names, is left out and counted, so the CSV stays proportional to the run's steps."""
+MAX_EXPORT_COLUMNS = 4096
+"""Most columns one topic's CSV may get over all its messages (left-out messages are counted)."""
+
+
+class _TooWideError(Exception):
+    """A message flattens to more than MAX_EXPORT_FIELDS fields."""
+
+
 def export_csv(folder: Path, out_dir: Path) -> list[Path]:
-    """One CSV per topic in ``out_dir``: log time, then every message field flattened."""
+    """One CSV per topic in ``out_dir``: log time, then every message field flattened.
+
+    Streamed in two passes (the columns of each topic, then the rows), so memory stays bounded
+    whatever the bag's size; a message too wide to be the graph's own is left out, and the
+    count of those is returned in a ``skipped.txt`` beside the CSVs.
+    """
+    columns: dict[str, dict[str, None]] = {}
+    skipped: Counter[str] = Counter()
     with open_bag(folder) as reader:
-        tables: dict[str, list[dict[str, object]]] = {topic: [] for topic in reader.topics}
-        for connection, timestamp, raw in reader.messages():
-            row: dict[str, object] = {'timestamp_ns': timestamp}
-            flatten('', reader.deserialize(raw, connection.msgtype), row, reader.typestore)
-            tables[connection.topic].append(row)
+        for topic in reader.topics:
+            columns[topic] = {'timestamp_ns': None}
+        for connection, _, raw in reader.messages():
+            keys = _flat_row(reader, connection, raw, 0)
+            topic_columns_ = columns[connection.topic]
+            if keys is None or len(topic_columns_.keys() | keys.keys()) > MAX_EXPORT_COLUMNS:
+                continue
+            topic_columns_.update(dict.fromkeys(keys))
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise BagError(f'cannot create {out_dir}: {error.strerror}') from None
-    paths = []
-    for topic, rows in sorted(tables.items()):
-        path = out_dir / f'{topic.strip("/").replace("/", ".") or "root"}.csv'
-        columns = list(dict.fromkeys(key for row in rows for key in row)) or ['timestamp_ns']
-        with path.open('w', newline='', encoding='utf-8') as stream:
-            writer = csv.DictWriter(stream, fieldnames=columns, restval='')
-            writer.writeheader()
-            writer.writerows(rows)
-        paths.append(path)
-    return paths
+    paths = {topic: out_dir / f'{topic.strip("/").replace("/", ".") or "root"}.csv'
+             for topic in columns}
+    try:
+        with contextlib.ExitStack() as files:
+            writers = {}
+            for topic, path in paths.items():
+                stream = files.enter_context(path.open('w', newline='', encoding='utf-8'))
+                writers[topic] = csv.DictWriter(stream, fieldnames=list(columns[topic]),
+                                                restval='')
+                writers[topic].writeheader()
+            with open_bag(folder) as reader:
+                for connection, timestamp, raw in reader.messages():
+                    row = _flat_row(reader, connection, raw, timestamp)
+                    if row is None or not row.keys() <= columns[connection.topic].keys():
+                        skipped[connection.topic] += 1
+                        continue
+                    writers[connection.topic].writerow(row)
+            if skipped:
+                note = out_dir / 'skipped.txt'
+                note.write_text(''.join(f'{topic}: {count} message(s) too wide or malformed to '
+                                        f'be the graph\'s own, left out\n'
+                                        for topic, count in sorted(skipped.items())),
+                                encoding='utf-8')
+                paths['skipped'] = note
+    except OSError as error:
+        raise BagError(f'cannot write the CSV files in {out_dir}: {error.strerror}') from None
+    return [paths[topic] for topic in sorted(paths)]
+
+
+def _flat_row(reader: AnyReader, connection: Any, raw: bytes, timestamp: int
+              ) -> dict[str, object] | None:
+    """A message as a flat CSV row, or None if it does not decode or is too wide."""
+    row: dict[str, object] = {'timestamp_ns': timestamp}
+    try:
+        flatten('', reader.deserialize(raw, connection.msgtype), row, reader.typestore)
+    except (_TooWideError, ValueError, TypeError, IndexError, KeyError):
+        return None
+    return row
 
 
 def flatten(prefix: str, value: object, out: dict[str, object], store: Typestore) -> None:
@@ -473,7 +549,11 @@ def flatten(prefix: str, value: object, out: dict[str, object], store: Typestore
         for name, _ in store.fielddefs[msgtype][1]:
             flatten(f'{prefix}.{name}' if prefix else name, getattr(value, name), out, store)
     elif isinstance(value, (list, tuple, np.ndarray)):
+        if len(out) + len(value) > MAX_EXPORT_FIELDS:
+            raise _TooWideError
         for index, item in enumerate(value.tolist() if isinstance(value, np.ndarray) else value):
             flatten(f'{prefix}[{index}]', item, out, store)
     else:
+        if len(out) >= MAX_EXPORT_FIELDS:
+            raise _TooWideError
         out[prefix] = value.item() if isinstance(value, np.generic) else value

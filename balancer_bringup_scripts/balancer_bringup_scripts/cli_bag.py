@@ -54,6 +54,8 @@ def command_metrics(args: argparse.Namespace) -> int:
     trace = read_trace_bag(bag)
     metrics = compute_metrics(trace)
     print(format_table([(trace.controller or bag.name, metrics)]))
+    if 'ignored_messages' in trace.extra:
+        print(f'ignored (not the plant\'s own): {trace.extra["ignored_messages"]}')
     if args.json:
         path = Path(args.json)
         write_output(path, json.dumps(metrics.as_dict(), indent=2) + '\n', '--json')

@@ -650,6 +650,9 @@ def report(result: RunResult, scenario: Scenario, controller: str,
         print(f'no bag (--no-bag): {result.steps} steps')
     else:
         print(f'bag: {result.bag} ({len(trace)} steps)')
+    if 'ignored_messages' in trace.extra:  # not the plant's steps: foreign or refused
+        print(f'ignored (not the plant\'s own): {trace.extra["ignored_messages"]}',
+              file=sys.stderr)
     if result.stepping_s > 0 and result.steps:
         print(f'stepped in {result.stepping_s:.2f} s wall '
               f'({result.real_time_factor(scenario.control_period):.2f}x real time)')
