@@ -529,19 +529,47 @@ def test_a_malformed_reference_is_ignored_and_the_plant_steps_on(probe: Probe) -
 
 
 @ros
-def test_a_command_in_the_wrong_mode_is_a_fault_reported_and_the_plant_answers(
-        probe: Probe) -> None:
+def test_a_command_in_the_wrong_mode_is_refused_and_the_plant_steps_on(probe: Probe) -> None:
+    """Issue 14: the wrong mode is a refused input (the previous command kept), no longer a
+    fault that stops the plant."""
     probe.add(PlantNode)
     states = probe.listen('/joint_states', JointStateMsg)
     reports = probe.listen('/plant_status', PlantStatus)
     assert probe.trigger('/plant/start').success
-    plant_step(probe, states, 0, 0.5, mode=HipCommand.MODE_VELOCITY)
+    plant_step(probe, states, 0, 0.2)
+    plant_step(probe, states, 1, 0.5, mode=HipCommand.MODE_VELOCITY)
+    plant_step(probe, states, 2, 0.1)
+    probe.wait_for(lambda: len(reports) == 3, 'the status of every step')
     (status,) = probe.rejections('plant/hip_command')
     assert 'mode 1 but this plant takes torque commands' in status.message
-    probe.wait_for(lambda: bool(reports), 'the fault status')
-    assert reports[0].fault == status.message
-    answer = probe.trigger('/plant/start')
-    assert (answer.success, answer.message) == (False, 'already fault')
+    assert [report.hip_torque for report in reports] == [0.2, 0.2, 0.1]
+    assert not any(report.fault for report in reports)
+
+
+@ros
+def test_implausible_commands_are_refused_and_never_stop_the_plant(probe: Probe) -> None:
+    """1e300 and 1.7e308 N m (beyond the 10 N m limit), a step far ahead (2^64 - 1) and one far
+    behind: refused on /diagnostics, the previous command kept, the run goes on (issue 14)."""
+    probe.add(PlantNode)
+    states = probe.listen('/joint_states', JointStateMsg)
+    reports = probe.listen('/plant_status', PlantStatus)
+    assert probe.trigger('/plant/start').success
+    plant_step(probe, states, 0, 0.2)
+    plant_step(probe, states, 1, 1e300)
+    plant_step(probe, states, 2, 1.7e308)
+    probe.wait_for(lambda: len(states) > 3, 'the plant state of step 3')
+    for step in (2**64 - 1, 2**63, 4):  # ahead of the plant: dropped, step 3 still waits
+        command = HipCommand(mode=0, value=5.0, step=step)
+        command.header.stamp = states[3].header.stamp
+        probe.publish('/hip_command', command)
+    plant_step(probe, states, 3, -0.1)
+    probe.wait_for(lambda: len(reports) == 4, 'the status of every step')
+    assert [report.hip_torque for report in reports] == [0.2, 0.2, 0.2, -0.1]
+    assert not any(report.fault or report.safe_state for report in reports)
+    refusals = probe.rejections('plant/hip_command', 3)
+    messages = ' | '.join(status.message for status in refusals)
+    assert "value 1e+300 N m for step 1 is beyond the actuator's 10 N m" in messages
+    assert 'ahead of the plant' in messages
 
 
 @ros

@@ -29,6 +29,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from balancer_msgs.msg import HipCommand, PlantStatus
 from balancer_plant.actuated_plant import ServoPlant
+from balancer_plant.command_check import MAX_HIP_TORQUE, STEP_WINDOW, CommandLimits, command_problem
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.fall import fall_reason
 from balancer_plant.latency import CommandLatency
@@ -98,6 +99,12 @@ PARAMS: list[Param] = [
           maximum=MAX_WATCHDOG, read_only=False),
     Param('marker_every', 20, '1', 'publish /robot_markers every this many steps', minimum=1,
           maximum=1_000_000, read_only=False),
+    Param('command_limit.torque', MAX_HIP_TORQUE, 'N m', 'a torque command beyond this is '
+          'refused (on /diagnostics; the previous command is kept): no balancing law asks for '
+          'it', minimum=0.0, exclusive_minimum=True, maximum=1e3),
+    Param('command_window', STEP_WINDOW, '1', 'a command for a step more than this many steps '
+          'behind the plant\'s (or for a step ahead of it) is refused and dropped', minimum=1,
+          maximum=1_000_000),
     Param('initial.q1', _UPRIGHT_Q1, 'rad', 'initial passive-joint angle from the ground'),
     Param('initial.q2', 0.0, 'rad', 'initial hip angle'),
     Param('initial.q1_dot', 0.0, 'rad/s', 'initial passive-joint velocity', minimum=-MAX_RATE,
@@ -126,6 +133,9 @@ class PlantNode(Node):
         duration = float(p['duration'])
         self.samples = round(duration / self.period) + 1 if duration > 0 else math.inf
         self.velocity_mode = bool(p['actuator.enabled'])
+        self.command_limits = CommandLimits.for_plant(
+            rebuild(ActuatorParameters, p.values, 'actuator') if self.velocity_mode else None,
+            max_torque=float(p['command_limit.torque']), window=int(p['command_window']))
         self.k = 0
         self.phase = 'waiting'
         self.command: HipCommand | None = None
@@ -230,26 +240,34 @@ class PlantNode(Node):
             self._try_advance()
 
     def _on_command(self, message: HipCommand) -> None:
+        step_problem, value_problem = command_problem(self.command_limits, message.mode,
+                                                      message.value, message.step, self.k)
+        if step_problem:  # no answer to a state this plant published: dropped, never used
+            self.rejections.reject('hip_command', f'/hip_command {step_problem}',
+                                   repeat_key='step', step=message.step,
+                                   kept='the previous command')
+            return
         self.latency.answered(message.step, time.monotonic())
-        message = self._admit(message)
+        message = self._admit(message, value_problem)
         if message.step < self.k and self.phase == 'running':
             self.late += 1
         self.command = message
         if self.lockstep:
             self._try_advance()
 
-    def _admit(self, message: HipCommand) -> HipCommand:
-        """The command as the plant uses it: a non-finite value is refused and the previous
-        valid command's value (before any, the hold command) stands in for it."""
-        if math.isfinite(message.value):
+    def _admit(self, message: HipCommand, problem: tuple[str, str]) -> HipCommand:
+        """The command as the plant uses it: one whose value or mode is refused (``problem``,
+        from command_check) is replaced by the previous valid command's value (before any, the
+        hold command) in this plant's mode."""
+        kind, why = problem
+        if not kind:
             self.rejections.accept('hip_command')
             return message
         held = self._hold if self.command is None else float(self.command.value)
-        self.rejections.reject('hip_command', f'/hip_command value {message.value} for step '
-                               f'{message.step} is not finite', repeat_key='not finite',
+        self.rejections.reject('hip_command', f'/hip_command {why}', repeat_key=kind,
                                value=message.value, step=message.step,
                                kept=f'the previous command {held:g} for this step')
-        substitute = HipCommand(mode=message.mode, value=held, step=message.step)
+        substitute = HipCommand(mode=self.command_limits.mode, value=held, step=message.step)
         substitute.header = message.header
         return substitute
 
@@ -289,12 +307,6 @@ class PlantNode(Node):
             self.get_logger().error(self._safe_reason)
 
     def _advance(self, command: HipCommand | None) -> None:
-        expected = HipCommand.MODE_VELOCITY if self.velocity_mode else HipCommand.MODE_TORQUE
-        if command is not None and command.mode != expected:
-            kind = 'velocity' if self.velocity_mode else 'torque'
-            self._fault(f'/hip_command mode {command.mode} but this plant takes {kind} '
-                        f'commands (set velocity_command on the controller to match)')
-            return
         value = self._hold if command is None else float(command.value)
         record = self.stage.advance(value, self.period)
         _, ns = self._t(self.k)
