@@ -657,3 +657,23 @@ def test_balancer_cmd_reports_the_controllers_verdict(probe: Probe) -> None:
     probe.publish('/joint_states/estimated', estimate(0.0))
     probe.wait_for(lambda: bool(references), 'the reference in effect')
     assert list(references[0].position) == [0.5]  # the accepted setpoint, not 2.5
+
+
+@ros
+@pytest.mark.parametrize(('cls', 'topic', 'msg_type', 'name'), [
+    pytest.param(PlantNode, '/hip_command', HipCommand, 'plant/hip_command publishers',
+                 id='plant-hip_command'),
+    pytest.param(ControllerNode, '/joint_states/estimated', JointStateMsg,
+                 'controller/estimate publishers', id='controller-estimate'),
+])
+def test_a_second_publisher_on_a_single_publisher_topic_is_reported_at_once(
+        probe: Probe, cls: type[Any], topic: str, msg_type: Any, name: str) -> None:
+    """Issue 14: two publishers where the graph has one (a stranger, a second graph) are said
+    on /diagnostics within a check period (0.25 s)."""
+    probe.add(cls)
+    probe.publish(topic, msg_type())  # the graph's own publisher (the probe's)
+    stranger = probe.node.create_publisher(msg_type, topic, STREAM_QOS)
+    (status,) = probe.rejections(name)
+    assert f'2 publishers on {topic}, which must have one' in status.message
+    assert values(status)['publishers'] == '2'
+    probe.node.destroy_publisher(stranger)

@@ -40,7 +40,7 @@ from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, Robot
 from balancer_plant.param_tree import UNITS, flatten, rebuild
 from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
-from balancer_plant.ros.diagnostics import Rejections
+from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
 from balancer_plant.ros.parameters import ParameterTable
 from balancer_plant.ros.qos import SCHEDULE_QOS, STREAM_QOS
 from balancer_plant.ros.spin import run_node
@@ -107,6 +107,8 @@ class ControllerNode(Node):
                                                    STREAM_QOS)
         self.create_subscription(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
                                  STREAM_QOS)
+        self.publishers_watch = PublisherWatch(self, self.rejections,
+                                               {JOINT_STATES_ESTIMATED: 'estimate'})
         self.create_subscription(BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint,
                                  SCHEDULE_QOS)
         self.create_subscription(JointTrajectory, HIP_TRAJECTORY, self._on_trajectory,

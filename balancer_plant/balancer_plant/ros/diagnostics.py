@@ -104,3 +104,41 @@ class Rejections:
         self.publisher.publish(array)
 
 
+
+
+SINGLE_PUBLISHER_CHECK = 0.25
+"""How often (s, wall clock) a node counts the publishers of a topic that must have one."""
+
+
+class PublisherWatch:
+    """Says on /diagnostics, within :data:`SINGLE_PUBLISHER_CHECK` s, when a topic that must
+    have one publisher (the plant's /hip_command, the controller's /joint_states/estimated, the
+    plant's own /joint_states) has more: a second graph on the domain, or a stranger (issue 14).
+
+    It reports; it cannot tell which publisher is the right one (DDS does not say who sent a
+    message; docs/security.md). One refusal streak per topic, ended when the count is back to
+    one.
+    """
+
+    def __init__(self, node: Node, rejections: Rejections, topics: dict[str, str]) -> None:
+        self.node = node
+        self.rejections = rejections
+        self.topics = topics
+        """topic -> the input name of its reports (e.g. '/hip_command' -> 'hip_command')."""
+        self.counts = dict.fromkeys(topics, 0)
+        node.create_timer(SINGLE_PUBLISHER_CHECK, self.check)
+
+    def check(self) -> None:
+        """Count each topic's publishers; report a second one, and when it is gone."""
+        for topic, name in self.topics.items():
+            count = self.node.count_publishers(topic)
+            if count == self.counts[topic]:
+                continue
+            self.counts[topic] = count
+            if count > 1:
+                self.rejections.reject(
+                    f'{name} publishers', f'{count} publishers on {topic}, which must have one: '
+                    f'another graph on this ROS domain, or a stranger; its messages cannot be '
+                    f'told from the graph\'s own', repeat_key='publishers', publishers=count)
+            else:
+                self.rejections.accept(f'{name} publishers')

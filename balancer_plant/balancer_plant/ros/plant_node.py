@@ -45,7 +45,7 @@ from balancer_plant.param_tree import UNITS, flatten, rebuild
 from balancer_plant.parameters import Param, Value
 from balancer_plant.plant_stage import DrivenPlant, PeriodRecord, PlantStage, TorqueSource
 from balancer_plant.ros.conversions import joint_state, stamp, stamp_to_ns
-from balancer_plant.ros.diagnostics import Rejections
+from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
 from balancer_plant.ros.parameters import ParameterTable
 from balancer_plant.ros.qos import STREAM_QOS
 from balancer_plant.ros.spin import run_node
@@ -158,6 +158,8 @@ class PlantNode(Node):
         self.create_subscription(JointStateMsg, JOINT_STATES_REFERENCE, self._on_reference,
                                  STREAM_QOS)
         self.create_service(Trigger, '~/start', self._on_start)
+        self.publishers_watch = PublisherWatch(self, self.rejections, {
+            HIP_COMMAND: 'hip_command', JOINT_STATES: 'joint_states'})
         self._hold = self.stage.plant.hold_command()
         self.ticker: Timer | None = None
         self.watchdog = self.create_timer(0.05, self._watch)
