@@ -15,7 +15,13 @@ from dataclasses import dataclass
 
 from balancer_plant.actuated_plant import ServoPlant
 from balancer_plant.link_faults import CommandLink, LinkParameters
-from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
+from balancer_plant.model import (
+    MAX_RATE,
+    TABLE1_SIMULATOR,
+    JointState,
+    RobotModel,
+    RobotParameters,
+)
 from balancer_plant.motor import ActuatorParameters
 from balancer_plant.noise import TorqueNoise
 from balancer_plant.param_tree import UNITS, flatten, rebuild
@@ -43,8 +49,10 @@ PLANT_PARAMS: list[Param] = [
     Param('initial.q1', UPRIGHT.q1, 'rad', 'initial passive-joint angle from the ground '
           '(balanced: the angle at which the CoM is above the foot for initial.q2)'),
     Param('initial.q2', UPRIGHT.q2, 'rad', 'initial hip angle'),
-    Param('initial.q1_dot', 0.0, 'rad/s', 'initial passive-joint velocity'),
-    Param('initial.q2_dot', 0.0, 'rad/s', 'initial hip velocity'),
+    Param('initial.q1_dot', 0.0, 'rad/s', 'initial passive-joint velocity', minimum=-MAX_RATE,
+          maximum=MAX_RATE),
+    Param('initial.q2_dot', 0.0, 'rad/s', 'initial hip velocity', minimum=-MAX_RATE,
+          maximum=MAX_RATE),
     Param('actuator.enabled', False, '', 'DC motor + gearbox + PI velocity servo of Sect. 7.2 v '
           '(the command is then a hip velocity)'),
     Param('torque_response', 0.0, '1', 'beyond the paper: applied torque tau = tau_prev + K '

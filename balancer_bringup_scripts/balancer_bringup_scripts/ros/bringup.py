@@ -40,12 +40,14 @@ from balancer_bringup_scripts.bag import read_rejections, read_trace_bag, run_in
 from balancer_bringup_scripts.cli_common import (
     Progress,
     add_link_arguments,
+    check_output_file,
+    check_output_folder,
     link_parameters,
     watchdog,
 )
 from balancer_bringup_scripts.cli_sim import write_json
 from balancer_bringup_scripts.command_timing import read_command_timing
-from balancer_bringup_scripts.fields import ScenarioError, angle_value
+from balancer_bringup_scripts.fields import ScenarioError, angle_value, read_text_file
 from balancer_bringup_scripts.graph_params import (
     CONTROLLER,
     LINK,
@@ -69,6 +71,7 @@ from balancer_bringup_scripts.sim import step_window
 from balancer_bringup_scripts.trace import Trace
 from balancer_control.reference_schedule import Setpoint
 from balancer_plant.errors import BalancerError
+from balancer_plant.lifetime import PARENT_ENV
 from balancer_plant.ros.link_node import LINK_INPUT
 from balancer_plant.topics import (
     CONTROLLER_STATE,
@@ -96,6 +99,11 @@ CONNECT_TIMEOUT = 60.0
 """Bound (s) on discovery, on the reference reaching the controller, and on draining the bag."""
 ANSWER_TIMEOUT = 2.0
 """How long (s) a status request may go unanswered before it is asked again."""
+
+
+DISCOVERY_WAIT = 0.5
+"""How long (s) the bringup looks for another graph on its ROS domain before starting its nodes
+(DDS discovery on loopback takes tens of ms); a graph found later is caught at connect."""
 
 
 class GraphError(BalancerError):
@@ -139,8 +147,8 @@ class Children:
             command = [sys.executable, '-m', MODULES[name], '--ros-args', '--params-file',
                        str(self.params_file), '-r', f'__node:={name}',
                        *(extra or {}).get(name, [])]
-            self.processes[name] = subprocess.Popen(command, env=self.env,
-                                                    start_new_session=True)
+            env = {**self.env, PARENT_ENV: str(os.getpid())}  # the node dies with us
+            self.processes[name] = subprocess.Popen(command, env=env, start_new_session=True)
 
     def dead(self) -> str:
         """'' while every node runs, else which one exited and how."""
@@ -236,8 +244,32 @@ class Graph:
         if problem:
             raise GraphError(problem[0])
 
+    def foreign_graph(self, own: int) -> str:
+        """Why another balancer graph seems to share this ROS domain ('' if none): more than
+        ``own`` publishers of /joint_states or /plant_status, which only a plant publishes."""
+        for topic in (JOINT_STATES, PLANT_STATUS):
+            count = self.client_node.count_publishers(topic)
+            if count > own:
+                domain = os.environ.get('ROS_DOMAIN_ID', '0')
+                return (f'another balancer graph is running on ROS domain {domain} '
+                        f'({count} publishers of {topic}): stop it, or run this one with '
+                        f'another ROS_DOMAIN_ID (0-101)')
+        return ''
+
+    def check_domain(self, wait: float = DISCOVERY_WAIT) -> None:
+        """Refuse to start where another graph already runs: wait ``wait`` s for discovery."""
+        found: list[str] = []
+
+        def seen_or_waited(until: float = time.monotonic() + wait) -> bool:
+            found.append(self.foreign_graph(0))
+            return bool(found[-1]) or time.monotonic() > until
+        self.wait_for(seen_or_waited, wait + CONNECT_TIMEOUT, 'discovery')
+        if found and found[-1]:
+            raise GraphError(found[-1])
+
     def start_nodes(self) -> None:
         """Start the four nodes (processes, or node objects in this executor)."""
+        self.check_domain()
         if self.single_process:
             from balancer_bringup_scripts.ros.reference_node import ReferenceNode  # noqa: PLC0415
             from balancer_control.ros.controller_node import ControllerNode  # noqa: PLC0415
@@ -288,6 +320,9 @@ class Graph:
             return all(node.count_subscribers(topic) >= count and node.count_publishers(topic)
                        for topic, count in needed.items())
         self.wait_for(matched, CONNECT_TIMEOUT, 'the graph to connect')
+        foreign = self.foreign_graph(1)  # one started meanwhile: refuse before the first step
+        if foreign:
+            raise GraphError(foreign)
         entries = profile_entries(self.scenario.command,
                                   float(self.params[REFERENCE]['sine_spacing']))
         setpoints = sum(isinstance(e, Setpoint) for e in entries)
@@ -352,6 +387,9 @@ class Graph:
                 return False
             if status.fault:
                 outcome.append(str(status.fault))
+                return True
+            if self.recorder.stopped:  # the disk is full: end with the bag complete so far
+                outcome.append(self.recorder.stopped)
                 return True
             if progress is not None and not forever:
                 progress((status.step + 1) / samples)
@@ -522,6 +560,10 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path | Non
     forever = args.duration is not None and args.duration == 0
     scenario = load_scenario(args.scenario).with_overrides(
         controller=args.controller, duration=None if forever else args.duration)
+    if scenario.sweep is not None:
+        raise ScenarioError(f'{scenario.name} sweeps {scenario.sweep[0]} over '
+                            f'{len(scenario.sweep[1])} values: a sweep is an offline experiment '
+                            f'(balancer-sim run {args.scenario}); the graph runs one scenario')
     bias = None if args.bias_deg is None else angle_value(f'{args.bias_deg} deg', '--bias-deg')
     scenario = scenario.with_imperfections(imperfect=args.imperfect, passive_bias=bias,
                                            link=link_parameters(args), watchdog=watchdog(args))
@@ -529,22 +571,46 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path | Non
     params = graph_params(scenario, mode=mode, run_forever=forever)
     if args.params:
         path = Path(args.params)
-        try:
-            text = path.read_text(encoding='utf-8')
-        except OSError as error:
-            raise ScenarioError(f'--params: cannot read {path}: {error.strerror}') from None
-        params = merged(params, read_params_yaml(text, str(path)))
+        text = read_text_file(path, '--params')
+        overrides = read_params_yaml(text, f'--params {path}')
+        check_overrides(overrides, str(params[CONTROLLER]['controller']), f'--params {path}')
+        params = merged(params, overrides)
     if not math.isfinite(float(params[PLANT]['duration'])):
         raise ScenarioError('--duration must be finite')
     if args.no_bag and args.bag:
         raise ScenarioError('--bag and --no-bag exclude each other')
     stamp = time.strftime('%Y%m%d-%H%M%S')
     bag = Path(args.bag) if args.bag else Path('out') / scenario.name / f'bag-{stamp}'
+    if args.json:
+        check_output_file(Path(args.json), '--json')
     if args.no_bag:
         return scenario, params, None
-    if bag.exists():
-        raise ScenarioError(f'--bag: {bag} exists already; choose a new folder')
+    check_output_folder(bag, '--bag', new=True)
     return scenario, params, bag
+
+
+def check_overrides(overrides: GraphParams, controller: str, where: str) -> None:
+    """Refuse a --params entry a node does not declare, or a value its range refuses, before any
+    node starts (a node would refuse it at start, and the run would end with exit 3)."""
+    from balancer_bringup_scripts.ros import reference_node  # noqa: PLC0415
+    from balancer_control.ros import sensor_node  # noqa: PLC0415
+    from balancer_control.stage_specs import control_params  # noqa: PLC0415
+    from balancer_plant.ros import link_node, plant_node  # noqa: PLC0415
+
+    tables = {PLANT: plant_node.PARAMS, SENSORS: sensor_node.PARAMS,
+              CONTROLLER: control_params(controller),
+              REFERENCE: reference_node.PARAMS, LINK: link_node.PARAMS}
+    for node, values in overrides.items():
+        declared = {param.name: param for param in tables[node]}
+        for name, value in values.items():
+            if name == 'use_sim_time':
+                continue
+            if name not in declared:
+                raise ScenarioError(f'{where}: node {node} has no parameter {name!r} '
+                                    f'(see balancer-{node} --help or docs/ros_graph.md)')
+            reason = declared[name].problem(value)
+            if reason:
+                raise ScenarioError(f'{where}: {node}: {reason}')
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -560,10 +626,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         result = run_graph(scenario, params, bag, single_process=args.single_process,
                            progress=Progress(label) if long_run else None)
+    except BalancerError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 3
+    try:
         return report(result, scenario, str(params[CONTROLLER]['controller']),
                       Path(args.json) if args.json else None)
     except BalancerError as error:
         print(f'error: {error}', file=sys.stderr)
+        return 3
+    except OSError as error:  # the plot or the JSON after the run: e.g. the disk filled up
+        print(f'error: cannot write the results: {error.strerror or error} '
+              f'({error.filename or "?"})', file=sys.stderr)
         return 3
 
 
@@ -577,11 +651,21 @@ def report(result: RunResult, scenario: Scenario, controller: str,
         print(f'no bag (--no-bag): {result.steps} steps')
     else:
         print(f'bag: {result.bag} ({len(trace)} steps)')
+    if 'ignored_messages' in trace.extra:  # not the plant's steps: foreign or refused
+        print(f'ignored (not the plant\'s own): {trace.extra["ignored_messages"]}',
+              file=sys.stderr)
     if result.stepping_s > 0 and result.steps:
         print(f'stepped in {result.stepping_s:.2f} s wall '
               f'({result.real_time_factor(scenario.control_period):.2f}x real time)')
+    metrics: RunMetrics | None = None
     if len(trace) and result.bag is not None:
-        metrics = compute_metrics(trace)
+        try:
+            metrics = compute_metrics(trace)
+        except BalancerError as error:
+            # e.g. a real-time run whose first command never came: report the fault and the
+            # fall below, not a metric's complaint about the missing command.
+            print(f'no metrics: {error}', file=sys.stderr)
+    if metrics is not None and result.bag is not None:
         print(format_table([(controller, metrics)]))
         print(command_summary(metrics, len(trace), result.link, scenario))
         timing = read_command_timing(result.bag).describe()

@@ -28,6 +28,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from balancer_msgs.msg import HipCommand, PlantStatus
+from balancer_plant.command_check import MAX_HIP_TORQUE, STEP_WINDOW, CommandLimits, command_problem
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.fall import fall_reason
 from balancer_plant.latency import CommandLatency
@@ -36,7 +37,7 @@ from balancer_plant.parameters import Param, Value
 from balancer_plant.plant_spec import PLANT_PARAMS, PlantSpec
 from balancer_plant.plant_stage import PeriodRecord
 from balancer_plant.ros.conversions import joint_state, stamp, stamp_to_ns
-from balancer_plant.ros.diagnostics import Rejections
+from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
 from balancer_plant.ros.parameters import ParameterTable
 from balancer_plant.ros.qos import STREAM_QOS
 from balancer_plant.ros.spin import run_node
@@ -79,6 +80,12 @@ PARAMS: list[Param] = [
           maximum=MAX_WATCHDOG, read_only=False),
     Param('marker_every', 20, '1', 'publish /robot_markers every this many steps', minimum=1,
           maximum=1_000_000, read_only=False),
+    Param('command_limit.torque', MAX_HIP_TORQUE, 'N m', 'a torque command beyond this is '
+          'refused (on /diagnostics; the previous command is kept): no balancing law asks for '
+          'it', minimum=0.0, exclusive_minimum=True, maximum=1e3),
+    Param('command_window', STEP_WINDOW, '1', 'a command for a step more than this many steps '
+          'behind the plant\'s (or for a step ahead of it) is refused and dropped', minimum=1,
+          maximum=1_000_000),
     *PLANT_PARAMS,
 ]
 """The node's own parameters (how it steps and reports), then those of its plant stage."""
@@ -92,13 +99,17 @@ class PlantNode(Node):
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
         p = self.table
-        self.stage = PlantSpec.from_values(p.values).build()
+        spec = PlantSpec.from_values(p.values)
+        self.stage = spec.build()
         self.model = self.stage.model
         self.period = float(p['control_period'])
         self.lockstep = p['mode'] == 'lockstep'
         duration = float(p['duration'])
         self.samples = round(duration / self.period) + 1 if duration > 0 else math.inf
         self.velocity_mode = bool(p['actuator.enabled'])
+        self.command_limits = CommandLimits.for_plant(
+            spec.actuator, max_torque=float(p['command_limit.torque']),
+            window=int(p['command_window']))
         self.k = 0
         self.phase = 'waiting'
         self.command: HipCommand | None = None
@@ -121,6 +132,8 @@ class PlantNode(Node):
         self.create_subscription(JointStateMsg, JOINT_STATES_REFERENCE, self._on_reference,
                                  STREAM_QOS)
         self.create_service(Trigger, '~/start', self._on_start)
+        self.publishers_watch = PublisherWatch(self, self.rejections, {
+            HIP_COMMAND: 'hip_command', JOINT_STATES: 'joint_states'})
         self._hold = self.stage.plant.hold_command()
         self.ticker: Timer | None = None
         self.watchdog = self.create_timer(0.05, self._watch)
@@ -203,26 +216,34 @@ class PlantNode(Node):
             self._try_advance()
 
     def _on_command(self, message: HipCommand) -> None:
+        step_problem, value_problem = command_problem(self.command_limits, message.mode,
+                                                      message.value, message.step, self.k)
+        if step_problem:  # no answer to a state this plant published: dropped, never used
+            self.rejections.reject('hip_command', f'/hip_command {step_problem}',
+                                   repeat_key='step', step=message.step,
+                                   kept='the previous command')
+            return
         self.latency.answered(message.step, time.monotonic())
-        message = self._admit(message)
+        message = self._admit(message, value_problem)
         if message.step < self.k and self.phase == 'running':
             self.late += 1
         self.command = message
         if self.lockstep:
             self._try_advance()
 
-    def _admit(self, message: HipCommand) -> HipCommand:
-        """The command as the plant uses it: a non-finite value is refused and the previous
-        valid command's value (before any, the hold command) stands in for it."""
-        if math.isfinite(message.value):
+    def _admit(self, message: HipCommand, problem: tuple[str, str]) -> HipCommand:
+        """The command as the plant uses it: one whose value or mode is refused (``problem``,
+        from command_check) is replaced by the previous valid command's value (before any, the
+        hold command) in this plant's mode."""
+        kind, why = problem
+        if not kind:
             self.rejections.accept('hip_command')
             return message
         held = self._hold if self.command is None else float(self.command.value)
-        self.rejections.reject('hip_command', f'/hip_command value {message.value} for step '
-                               f'{message.step} is not finite', repeat_key='not finite',
+        self.rejections.reject('hip_command', f'/hip_command {why}', repeat_key=kind,
                                value=message.value, step=message.step,
                                kept=f'the previous command {held:g} for this step')
-        substitute = HipCommand(mode=message.mode, value=held, step=message.step)
+        substitute = HipCommand(mode=self.command_limits.mode, value=held, step=message.step)
         substitute.header = message.header
         return substitute
 
@@ -262,12 +283,6 @@ class PlantNode(Node):
             self.get_logger().error(self._safe_reason)
 
     def _advance(self, command: HipCommand | None) -> None:
-        expected = HipCommand.MODE_VELOCITY if self.velocity_mode else HipCommand.MODE_TORQUE
-        if command is not None and command.mode != expected:
-            kind = 'velocity' if self.velocity_mode else 'torque'
-            self._fault(f'/hip_command mode {command.mode} but this plant takes {kind} '
-                        f'commands (set velocity_command on the controller to match)')
-            return
         value = self._hold if command is None else float(command.value)
         record = self.stage.advance(value, self.period)
         _, ns = self._t(self.k)
