@@ -24,15 +24,15 @@ from balancer_bringup_scripts.bag import (
     bag_info,
     export_csv,
     read_trace_bag,
-    row_messages,
     write_trace_bag,
 )
-from balancer_bringup_scripts.bag_types import (
+from balancer_bringup_scripts.bag.typestore import (
     MessageDefinitionError,
     balancer_typestore,
     msg_folder,
     msg_folder_candidates,
 )
+from balancer_bringup_scripts.bag.write import row_messages
 from balancer_bringup_scripts.metrics import compute_metrics
 from balancer_bringup_scripts.scenario import load_scenario
 from balancer_bringup_scripts.sim import simulate
@@ -334,7 +334,7 @@ def test_msg_files_are_found_on_the_ament_prefix_path_first(
 
 def test_no_msg_files_anywhere_names_the_places_searched(monkeypatch: pytest.MonkeyPatch,
                                                          tmp_path: Path) -> None:
-    monkeypatch.setattr('balancer_bringup_scripts.bag_types.msg_folder_candidates',
+    monkeypatch.setattr('balancer_bringup_scripts.bag.typestore.msg_folder_candidates',
                         lambda: [tmp_path / 'nowhere'])
     with pytest.raises(MessageDefinitionError, match='nowhere'):
         msg_folder()

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from balancer_bringup_scripts.bag import BagError, read_trace_bag, write_trace_bag
-from balancer_bringup_scripts.bag_repair import repair_bag, salvage_mcap
+from balancer_bringup_scripts.bag.repair import repair_bag, salvage_mcap
 from balancer_bringup_scripts.metrics import compute_metrics
 from balancer_bringup_scripts.scenario import load_scenario
 from balancer_bringup_scripts.sim import simulate

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from balancer_bringup_scripts.bag import read_trace_bag, write_trace_bag
-from balancer_bringup_scripts.bag_repair import repair_bag
+from balancer_bringup_scripts.bag.repair import repair_bag
 from balancer_bringup_scripts.cli_sim import main as balancer_sim
 from balancer_bringup_scripts.fields import ScenarioError
 from balancer_bringup_scripts.scenario import load_scenario, parse_scenario

@@ -17,7 +17,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Header
 
-from balancer_bringup_scripts.bag_types import balancer_typestore
+from balancer_bringup_scripts.bag.typestore import balancer_typestore
 from balancer_msgs.msg import BalanceSetpoint, ControllerState, HipCommand, PlantStatus
 
 pytestmark = pytest.mark.ros

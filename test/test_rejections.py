@@ -32,7 +32,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from balancer_bringup_scripts.bag import bag_info, read_rejections
-from balancer_bringup_scripts.bag_types import balancer_typestore
+from balancer_bringup_scripts.bag.typestore import balancer_typestore
 from balancer_bringup_scripts.ros.reference_node import ReferenceNode
 from balancer_control.analysis import closed_loop_poles
 from balancer_control.balance_range import check_entry, check_target, entry_targets

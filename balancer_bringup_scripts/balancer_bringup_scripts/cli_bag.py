@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from balancer_bringup_scripts.bag import bag_info, export_csv, read_trace_bag, write_trace_bag
-from balancer_bringup_scripts.bag_repair import repair_bag
+from balancer_bringup_scripts.bag.repair import repair_bag
 from balancer_bringup_scripts.cli_common import (
     check_output_file,
     check_output_folder,

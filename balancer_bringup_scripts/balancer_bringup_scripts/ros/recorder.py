@@ -22,7 +22,7 @@ from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
-from balancer_bringup_scripts.bag_types import balancer_typestore
+from balancer_bringup_scripts.bag.typestore import balancer_typestore
 from balancer_bringup_scripts.disk_guard import DiskGuard
 from balancer_plant.ros.qos import SCHEDULE_QOS
 from balancer_plant.topics import (

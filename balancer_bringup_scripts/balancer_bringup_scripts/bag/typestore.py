@@ -29,7 +29,7 @@ def msg_folder_candidates() -> list[Path]:
     prefixes = [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
     prefixes.append(Path(sys.prefix))
     installed = [prefix / 'share' / PACKAGE / 'msg' for prefix in prefixes]
-    source = Path(__file__).resolve().parents[2] / PACKAGE / 'msg'
+    source = Path(__file__).resolve().parents[3] / PACKAGE / 'msg'
     return [*installed, source]
 
 

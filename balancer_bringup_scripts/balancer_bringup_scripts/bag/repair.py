@@ -25,8 +25,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from balancer_bringup_scripts.bag import RUN_INFO_KEY, BagError
-from balancer_bringup_scripts.bag_types import balancer_typestore
+from balancer_bringup_scripts.bag.layout import RUN_INFO_KEY, BagError
+from balancer_bringup_scripts.bag.typestore import balancer_typestore
 from balancer_plant.topics import RUN_INFO, TOPIC_TYPES
 
 
