@@ -18,6 +18,7 @@ from rosbags.typesys.store import Typestore
 
 from balancer_bringup_scripts.bag.layout import BagError, parse_run_info
 from balancer_bringup_scripts.bag.read import open_bag, read_metadata, run_info_text
+from balancer_plant.timebase import ns_to_seconds
 from balancer_plant.topics import (
     DIAGNOSTICS,
 )
@@ -72,8 +73,8 @@ def read_rejections(folder: Path) -> list[Rejection]:
                     rejections[index] = replace(rejections[index], count=count)
                     continue
                 streaks[name] = len(rejections)
-                rejections.append(Rejection(timestamp / 1e9, name, str(status.message), values,
-                                            count))
+                rejections.append(Rejection(ns_to_seconds(timestamp), name,
+                                            str(status.message), values, count))
     return rejections
 
 
@@ -90,7 +91,7 @@ def bag_info(folder: Path) -> str:
              f'files:     {", ".join(map(str, metadata.get("relative_file_paths", [])))}',
              f'size:      {size / 2**20:.3f} MiB ({size} bytes)',
              f'storage:   {metadata.get("storage_identifier", "?")}',
-             f'duration:  {(end - start) / 1e9:.9f} s',
+             f'duration:  {ns_to_seconds(end - start):.9f} s',
              f'start:     {format_stamp(start)}',
              f'end:       {format_stamp(end)}',
              f'messages:  {count}']
@@ -114,8 +115,8 @@ def bag_info(folder: Path) -> str:
 
 def format_stamp(ns: int) -> str:
     """A bag time: seconds (sim time starts at 0) and the UTC date it stands for as wall time."""
-    date = datetime.fromtimestamp(ns / 1e9, timezone.utc).isoformat(timespec='milliseconds')
-    return f'{ns / 1e9:.9f} s ({date})'
+    date = datetime.fromtimestamp(ns_to_seconds(ns), timezone.utc)
+    return f'{ns_to_seconds(ns):.9f} s ({date.isoformat(timespec="milliseconds")})'
 
 
 MAX_EXPORT_FIELDS = 1024

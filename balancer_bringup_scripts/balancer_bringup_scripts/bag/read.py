@@ -28,6 +28,7 @@ from balancer_bringup_scripts.bag.layout import (
 )
 from balancer_bringup_scripts.bag.typestore import balancer_typestore
 from balancer_bringup_scripts.trace import FloatArray, Trace
+from balancer_plant.timebase import join_ns
 from balancer_plant.topics import (
     JOINT_STATES,
     PLANT_STATUS,
@@ -114,7 +115,7 @@ def read_trace_bag(folder: Path) -> Trace:
             topic = connection.topic
             try:
                 message: Any = reader.deserialize(raw, connection.msgtype)
-                stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+                stamp = join_ns(message.header.stamp.sec, message.header.stamp.nanosec)
                 if topic in JOINT_TOPICS:
                     carried = joint_values(message, JOINT_TOPICS[topic], topic)
                 else:

@@ -21,6 +21,7 @@ from balancer_bringup_scripts.bag.layout import (
 )
 from balancer_bringup_scripts.bag.typestore import balancer_typestore
 from balancer_bringup_scripts.trace import SERIES, Trace
+from balancer_plant.timebase import seconds_to_ns, split_ns
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
     CLOCK,
@@ -48,7 +49,7 @@ def write_trace_bag(trace: Trace, folder: Path) -> Path:
                                              offered_qos_profiles=[LATCHED] if topic == RUN_INFO
                                              else [])
                 for topic, msgtype in TOPIC_TYPES.items()}
-            start = stamp_ns(float(trace.t[0])) if len(trace) else 0
+            start = seconds_to_ns(float(trace.t[0])) if len(trace) else 0
             run_info = store.types[TOPIC_TYPES[RUN_INFO]](data=info)
             rows = itertools.chain([(RUN_INFO, start, run_info)], row_messages(trace, store))
             for topic, ns, message in rows:  # streamed: memory stays flat with the length
@@ -68,8 +69,9 @@ def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, obj
     applied = [0.0, *rows['hip_torque'][:-1]]
     for k in range(len(trace)):
         t = rows['t'][k]
-        ns = stamp_ns(t)
-        stamp = time_type(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        ns = seconds_to_ns(t)
+        sec, nanosec = split_ns(ns)
+        stamp = time_type(sec=sec, nanosec=nanosec)
         header = header_type(stamp=stamp, frame_id='')
         yield CLOCK, ns, make[CLOCK](clock=stamp)
         for topic, columns in JOINT_TOPICS.items():
@@ -94,8 +96,3 @@ def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, obj
             missing_commands=int(rows['missing_commands'][k]), fault='',
             safe_state=rows['safe_state'][k] > 0.5, safe_state_reason='',
             command_latencies=np.zeros(0))
-
-
-def stamp_ns(t: float) -> int:
-    """A sim time in s as integer nanoseconds (the bag's time base)."""
-    return round(t * 1e9)
