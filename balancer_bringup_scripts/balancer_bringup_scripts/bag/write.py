@@ -35,14 +35,15 @@ from balancer_plant.topics import (
 
 
 def write_trace_bag(trace: Trace, folder: Path) -> Path:
-    """Write ``trace`` as a rosbag2 MCAP bag in the new folder ``folder``; return the folder."""
-    if folder.exists():
-        raise BagError(f'bag folder {folder} exists already; choose a new one')
+    """Write ``trace`` as a rosbag2 MCAP bag in the new folder ``folder``; return the folder.
+
+    BagError if the folder exists (rosbags' Writer refuses to overwrite) or cannot be written.
+    """
     store = balancer_typestore()
-    writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
     info = run_info_json(trace)
-    writer.set_custom_data(RUN_INFO_KEY, info)
     try:
+        writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.set_custom_data(RUN_INFO_KEY, info)
         with writer:
             connections = {
                 topic: writer.add_connection(topic, msgtype, typestore=store,
