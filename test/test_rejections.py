@@ -419,8 +419,6 @@ def test_a_bad_estimate_gets_no_command_and_the_controller_goes_on(
     pytest.param('lqr.r_weight', math.inf, 'lqr.r_weight must be finite', id='inf-gain'),
     pytest.param('angular_momentum.pole', 'fast', 'angular_momentum.pole (1/s) must be a double',
                  id='wrong-type'),
-    pytest.param('angular_momentum.pole', 5, 'must be a double (a number with a decimal point',
-                 id='integer-for-a-double'),
     pytest.param('control_period', 0.002, 'control_period is read-only', id='read-only'),
     pytest.param('angular_momentum.poles', 5.0,
                  'angular_momentum.poles is not a parameter of controller', id='unknown-name'),
@@ -629,3 +627,89 @@ def test_balancer_cmd_reports_the_controllers_verdict(probe: Probe) -> None:
     probe.publish('/joint_states/estimated', estimate(0.0))
     probe.wait_for(lambda: bool(references), 'the reference in effect')
     assert list(references[0].position) == [0.5]  # the accepted setpoint, not 2.5
+
+
+# --- who may publish a reference ----------------------------------------------------------------
+
+DEFAULT_QOS_DEPTH = 10
+"""What ``ros2 topic pub``, rqt and Foxglove publish with: reliable, volatile, keep last 10."""
+
+
+@ros
+def test_a_default_qos_publisher_commands_the_controller_and_each_sample_counts_once(
+        probe: Probe) -> None:
+    controller(probe)  # one setpoint from a transient-local publisher: counted once
+    default = probe.node.create_publisher(BalanceSetpoint, '/balance_setpoint', DEFAULT_QOS_DEPTH)
+    probe.wait_for(lambda: default.get_subscription_count() >= 1, 'a match with default QoS')
+    default.publish(setpoint(0.3, at=1.0))
+    default.publish(setpoint(0.35, at=1.5))
+    probe.wait_for(lambda: probe.reference_status()['setpoints'] == 3, 'both default-QoS samples')
+    tl_trajectory = trajectory(['hip'], [0.0, 1.0], [0.0, 0.2], at=2.0)
+    probe.publish('/hip_trajectory', tl_trajectory)
+    default_trajectories = probe.node.create_publisher(JointTrajectory, '/hip_trajectory',
+                                                       DEFAULT_QOS_DEPTH)
+    probe.wait_for(lambda: default_trajectories.get_subscription_count() >= 1, 'a match')
+    default_trajectories.publish(trajectory(['hip'], [0.0, 1.0], [0.2, 0.4], at=3.0))
+    probe.wait_for(lambda: probe.reference_status()['trajectories'] == 2, 'both trajectories')
+    status = probe.reference_status()
+    assert (status['setpoints'], status['trajectories'], status['rejected']) == (3, 2, 0)
+
+
+@ros
+def test_a_late_joining_controller_gets_the_setpoint_a_transient_local_publisher_sent(
+        probe: Probe) -> None:
+    probe.publish('/balance_setpoint', setpoint(0.25))  # before any controller exists
+    probe.add(ControllerNode)
+    probe.wait_for(lambda: probe.reference_status()['setpoints'] == 1, 'the setpoint held')
+    references = probe.listen('/joint_states/reference', JointStateMsg)
+    probe.publish('/joint_states/estimated', estimate(0.0))
+    probe.wait_for(lambda: bool(references), 'the reference in effect')
+    assert list(references[0].position) == [0.25]
+    assert probe.reference_status()['setpoints'] == 1  # its live copy was not counted twice
+
+
+# --- parameters as ROS users write them -------------------------------------------------------
+
+@ros
+def test_an_integer_for_a_double_is_that_double_at_run_time(probe: Probe) -> None:
+    node = controller(probe)
+    result = probe.set_parameter('controller', 'angular_momentum.pole', 4)  # ros2 param set ... 4
+    assert result.successful, result.reason
+    value = node.get_parameter('angular_momentum.pole').value
+    assert value == 4.0
+    assert isinstance(value, float)
+    assert node.stage.controller.params['pole'] == 4.0  # the law was rebuilt with it
+
+
+@ros
+def test_an_unknown_parameter_gets_the_nodes_own_reason_naming_the_valid_ones(
+        probe: Probe) -> None:
+    controller(probe)
+    result = probe.set_parameter('controller', 'angular_momentum.poles', 5.0)
+    assert not result.successful
+    assert result.reason.startswith('angular_momentum.poles is not a parameter of controller '
+                                    '(its parameters: controller, control_period, ')
+    assert 'angular_momentum.pole,' in result.reason
+    cmd = probe.run(sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.cli_cmd', 'param',
+                    'controller', 'angular_momentum.poles', '5')
+    assert cmd.returncode == 2, cmd.stderr
+    assert 'is not a parameter of controller (its parameters: ' in cmd.stderr
+    assert 'undeclared' not in cmd.stderr
+    accepted = probe.run(sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.cli_cmd',
+                         'param', 'controller', 'angular_momentum.pole', '5')
+    assert accepted.returncode == 0, accepted.stderr
+
+
+@ros
+def test_an_integer_for_a_double_in_a_params_file_is_that_double(
+        nodes: Callable[..., Any], tmp_path: Path) -> None:
+    path = tmp_path / 'params.yaml'
+    path.write_text('controller:\n  ros__parameters:\n    angular_momentum:\n      pole: 4\n'
+                    'plant:\n  ros__parameters:\n    robot:\n      m1: 1\n', encoding='utf-8')
+    args = ['--ros-args', '--params-file', str(path)]
+    node = nodes(ControllerNode, cli_args=args)
+    assert node.get_parameter('angular_momentum.pole').value == 4.0
+    assert node.stage.controller.params['pole'] == 4.0
+    plant = nodes(PlantNode, cli_args=args)
+    assert plant.get_parameter('robot.m1').value == 1.0
+    assert plant.model.parameters.m1 == 1.0

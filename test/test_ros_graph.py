@@ -332,3 +332,26 @@ def test_no_bag_runs_the_graph_and_records_nothing(
     assert fell.returncode == 1, fell.stderr
     assert f'FELL at t = {offline.fall_time:.3f} s' in fell.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ['fall.yaml']
+
+
+@pytest.mark.parametrize('layout', [pytest.param(['--single-process'], id='one-process'),
+                                    pytest.param([], id='processes')])
+def test_a_params_file_of_the_wrong_type_is_bad_input_and_an_integer_a_double(
+        run_bringup: Callable[..., subprocess.CompletedProcess[str]], tmp_path: Path,
+        layout: list[str]) -> None:
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('controller:\n  ros__parameters:\n    angular_momentum:\n      pole: fast\n',
+                   encoding='utf-8')
+    refused = run_bringup('straighten', '--duration', '0.05', '--no-bag', '--params', str(bad),
+                          *layout, cwd=tmp_path)
+    assert refused.returncode == 2, refused.stderr
+    assert 'angular_momentum.pole (1/s) must be a double' in refused.stderr
+    assert 'Traceback' not in refused.stderr
+    if layout:  # one run is enough for the accepted integer
+        good = tmp_path / 'good.yaml'
+        good.write_text('controller:\n  ros__parameters:\n    angular_momentum:\n      pole: 4\n',
+                        encoding='utf-8')
+        run = run_bringup('straighten', '--duration', '0.05', '--no-bag', '--params', str(good),
+                          *layout, cwd=tmp_path)
+        assert run.returncode == 0, run.stderr
+        assert 'Traceback' not in run.stderr

@@ -15,6 +15,8 @@ from balancer_plant.errors import ParameterError
 
 Value = bool | int | float | str
 """A parameter value."""
+KINDS = {bool: 'true or false', int: 'an integer', float: 'a double (a number)', str: 'a string'}
+"""What a parameter of each default's type takes, for the refusal of a value of another type."""
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,18 @@ class Param:
         if self.choices and value not in self.choices:
             return f'{self.name} = {value!r} is not one of: {", ".join(self.choices)}'
         return ''
+
+    def coerce(self, value: Any) -> Value:
+        """``value`` as this parameter's type: an integer where a double is expected (``pole:
+        4`` in a params file, ``ros2 param set ... 4``) is that double; any other type mismatch
+        is a ParameterError naming the parameter and what it takes."""
+        kind = type(self.default)
+        if type(value) is kind:
+            return value  # type: ignore[no-any-return]
+        if kind is float and type(value) is int:
+            return float(value)
+        unit = f' ({self.unit})' if self.unit else ''
+        raise ParameterError(f'{self.name}{unit} must be {KINDS[kind]}, got {value!r}')
 
     def check(self, value: Any, *, owner: str) -> float:
         """``value`` as a float if it is a number this parameter takes, else ParameterError."""

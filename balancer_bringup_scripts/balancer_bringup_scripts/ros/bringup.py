@@ -102,6 +102,10 @@ class GraphError(BalancerError):
     """The graph did not come up, or failed during the run (exit code 3)."""
 
 
+class NodeInputError(BalancerError):
+    """A node refused its parameters at start-up (exit code 2, as for any bad input)."""
+
+
 @dataclass
 class RunResult:
     """How a run ended: the bag, its trace, a fault if the graph failed."""
@@ -233,6 +237,10 @@ class Graph:
             self._poll = None
         if self.interrupted and interruptible:
             raise KeyboardInterrupt
+        refused = [name for name, process in self.children.processes.items()
+                   if process.poll() == 2]  # the node printed its `error: ...` itself
+        if problem and refused:
+            raise NodeInputError(f'the {refused[0]} node refused its parameters (above)')
         if problem:
             raise GraphError(problem[0])
 
@@ -248,7 +256,10 @@ class Graph:
             classes: list[Any] = [PlantNode, SensorNode, ControllerNode, ReferenceNode]
             for cls in classes + ([LinkNode] if self.linked else []):
                 remap = LINK_REMAP if self.linked and cls is ControllerNode else []
-                node = cls(context=self.context, cli_args=args + remap)
+                try:
+                    node = cls(context=self.context, cli_args=args + remap)
+                except BalancerError as error:
+                    raise NodeInputError(str(error)) from None
                 self.nodes.append(node)
                 self.executor.add_node(node)
         elif self.linked:
@@ -562,6 +573,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                            progress=Progress(label) if long_run else None)
         return report(result, scenario, str(params[CONTROLLER]['controller']),
                       Path(args.json) if args.json else None)
+    except NodeInputError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 2
     except BalancerError as error:
         print(f'error: {error}', file=sys.stderr)
         return 3

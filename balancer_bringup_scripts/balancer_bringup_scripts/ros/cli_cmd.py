@@ -139,8 +139,14 @@ def send(node: Node, entry: Entry) -> None:
     kind, topic = ((BalanceSetpoint, BALANCE_SETPOINT) if isinstance(message, BalanceSetpoint)
                    else (JointTrajectory, HIP_TRAJECTORY))
     publisher = node.create_publisher(kind, topic, SCHEDULE_QOS)
-    rclpy.spin_until_future_complete(node, _until(
-        node, lambda: publisher.get_subscription_count() > 0), timeout_sec=TIMEOUT)
+
+    def everyone_matched() -> bool:
+        # Every subscription the graph knows of (the controller's, the bringup's recorder's):
+        # a sample sent before a reader has matched never reaches it once balancer-cmd exits.
+        readers = node.get_subscriptions_info_by_topic(topic)
+        return (any(info.node_name == CONTROLLER for info in readers)
+                and publisher.get_subscription_count() >= len(readers))
+    rclpy.spin_until_future_complete(node, _until(node, everyone_matched), timeout_sec=TIMEOUT)
     if publisher.get_subscription_count() == 0:
         raise GraphMissingError(f'nobody subscribes to {topic}: is the controller running?')
     before = reference_status(node)
@@ -169,16 +175,13 @@ def send(node: Node, entry: Entry) -> None:
 
 
 def set_parameter(node: Node, target: str, name: str, value: Any) -> None:
-    """Set one parameter through the node's SetParameters service; refusal -> its reason."""
+    """Set one parameter through the node's SetParameters service; refusal -> its reason.
+
+    The value as typed: the node itself takes an integer for a double (``pole 5``) and names
+    its parameters when the name is not one of them (ParameterTable)."""
     client = AsyncParameterClient(node, target)
     if not client.wait_for_services(timeout_sec=TIMEOUT):
         raise GraphMissingError(f'no node {target!r} answers parameter requests')
-    current = client.get_parameters([name])
-    rclpy.spin_until_future_complete(node, current, timeout_sec=TIMEOUT)
-    if current.done() and isinstance(value, int) and not isinstance(value, bool) and (
-            current.result().values and current.result().values[0].type
-            == Parameter.Type.DOUBLE.value):
-        value = float(value)  # '5' for a double parameter means 5.0
     future = client.set_parameters([Parameter(name, value=value)])
     rclpy.spin_until_future_complete(node, future, timeout_sec=TIMEOUT)
     if not future.done():

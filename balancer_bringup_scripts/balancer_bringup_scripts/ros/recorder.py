@@ -23,7 +23,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag_types import balancer_typestore
-from balancer_plant.ros.qos import SCHEDULE_QOS
+from balancer_plant.ros.qos import subscribe_schedule
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
     DIAGNOSTICS,
@@ -99,8 +99,11 @@ class Recorder(Node):
             self.connections[topic] = self.writer.add_connection(
                 topic, msgtype, typestore=self.store,
                 offered_qos_profiles=[LATCHED] if latched else [])
-            qos = SCHEDULE_QOS if latched else MARKER_QOS if topic == ROBOT_MARKERS else (
-                RECORD_QOS)
+            if latched:  # publishers of either durability (balancer-cmd, ros2 topic pub)
+                subscribe_schedule(self, message_class(msgtype), topic, self._writer_for(topic),
+                                   raw=True)
+                continue
+            qos = MARKER_QOS if topic == ROBOT_MARKERS else RECORD_QOS
             self.create_subscription(message_class(msgtype), topic, self._writer_for(topic), qos,
                                      raw=True)
 

@@ -20,7 +20,7 @@ from balancer_msgs.msg import BalanceSetpoint
 from balancer_plant.errors import BalancerError
 from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.diagnostics import Rejections
-from balancer_plant.ros.parameters import ParameterTable
+from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
 from balancer_plant.ros.qos import SCHEDULE_QOS
 from balancer_plant.ros.spin import run_node
 from balancer_plant.topics import BALANCE_SETPOINT, HIP_TRAJECTORY
@@ -50,7 +50,7 @@ class ReferenceNode(Node):
     """Publishes the profile's setpoints and trajectories once, transient local."""
 
     def __init__(self, name: str = 'reference', **kwargs: object) -> None:
-        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        super().__init__(name, **NODE_OPTIONS, **kwargs)  # type: ignore[arg-type]
         self.table = ParameterTable(self, PARAMS, rejections=Rejections(self), check=self._check)
         messages = plan(self.table.values)
         setpoints = self.create_publisher(BalanceSetpoint, BALANCE_SETPOINT, SCHEDULE_QOS)

@@ -41,8 +41,8 @@ from balancer_plant.param_tree import UNITS, flatten, rebuild
 from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
-from balancer_plant.ros.parameters import ParameterTable
-from balancer_plant.ros.qos import SCHEDULE_QOS, STREAM_QOS
+from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
+from balancer_plant.ros.qos import STREAM_QOS, subscribe_schedule
 from balancer_plant.ros.spin import run_node
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
@@ -82,7 +82,7 @@ class ControllerNode(Node):
 
     def __init__(self, name: str = 'controller', default_controller: str = 'angular_momentum',
                  **kwargs: object) -> None:
-        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        super().__init__(name, **NODE_OPTIONS, **kwargs)  # type: ignore[arg-type]
         self.schedule = ReferenceSchedule()
         self.reference: Reference | None = None
         self.now = 0.0
@@ -107,10 +107,8 @@ class ControllerNode(Node):
                                                    STREAM_QOS)
         self.create_subscription(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
                                  STREAM_QOS)
-        self.create_subscription(BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint,
-                                 SCHEDULE_QOS)
-        self.create_subscription(JointTrajectory, HIP_TRAJECTORY, self._on_trajectory,
-                                 SCHEDULE_QOS)
+        subscribe_schedule(self, BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint)
+        subscribe_schedule(self, JointTrajectory, HIP_TRAJECTORY, self._on_trajectory)
         self.create_service(Trigger, '~/reference_status', self._on_status)
 
     # --- parameters -----------------------------------------------------------------------

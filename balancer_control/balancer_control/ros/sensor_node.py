@@ -23,7 +23,7 @@ from balancer_plant.errors import BalancerError
 from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state
 from balancer_plant.ros.diagnostics import Rejections
-from balancer_plant.ros.parameters import ParameterTable
+from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
 from balancer_plant.ros.qos import STREAM_QOS
 from balancer_plant.ros.spin import run_node
 from balancer_plant.topics import (
@@ -82,7 +82,7 @@ class SensorNode(Node):
     """Owns a SensorStage: one measured and one estimated JointState per true one."""
 
     def __init__(self, name: str = 'sensors', **kwargs: object) -> None:
-        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        super().__init__(name, **NODE_OPTIONS, **kwargs)  # type: ignore[arg-type]
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
         self.stage = build_sensors(self.table.values)

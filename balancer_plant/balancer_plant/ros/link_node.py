@@ -27,7 +27,7 @@ from balancer_plant.link_faults import MAX_DELAY, LinkFaults, LinkParameters
 from balancer_plant.parameters import Param
 from balancer_plant.ros.conversions import stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
-from balancer_plant.ros.parameters import ParameterTable
+from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
 from balancer_plant.ros.qos import STREAM_QOS
 from balancer_plant.ros.spin import run_node
 from balancer_plant.topics import CLOCK, HIP_COMMAND
@@ -49,7 +49,7 @@ class LinkNode(Node):
     """Relays /link/hip_command to /hip_command through a LinkFaults on the plant's /clock."""
 
     def __init__(self, name: str = 'link', **kwargs: object) -> None:
-        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        super().__init__(name, **NODE_OPTIONS, **kwargs)  # type: ignore[arg-type]
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections)
         p = self.table

@@ -17,7 +17,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from balancer_plant.errors import BalancerError
+from balancer_plant.errors import BalancerError, ParameterError
 from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.diagnostics import Rejections
 
@@ -51,19 +51,28 @@ def descriptor(param: Param) -> ParameterDescriptor:
 Check = Callable[[dict[str, Value]], str]
 """A whole-node check of the values after a change: '' if fine, else the reason."""
 
-
-_KINDS = {bool: 'true or false', int: 'an integer',
-          float: 'a double (a number with a decimal point: 5.0, not 5)', str: 'a string'}
-"""What a parameter of each default's type takes, for the refusal of a value of another type."""
+NODE_OPTIONS: dict[str, Any] = {'automatically_declare_parameters_from_overrides': True}
+"""The Node options a node with a ParameterTable is made with: rclpy declares every override
+(params file, ``-p``, ``parameter_overrides``) as given, and the table reads them back through
+the public parameter API, checks their names and types, and declares them again with their
+descriptors."""
+ROS_OWN = frozenset({'use_sim_time', 'start_type_description_service'})
+"""The parameters rclpy declares on every node (in no table)."""
+STAND_IN = 'use_sim_time'
+"""rclpy's own run-time settable parameter, which stands in for an unknown name (see
+ParameterTable)."""
 
 
 class ParameterTable:
     """A node's declared parameters: on-set checks (no side effects), post-set handlers.
 
-    Every refused set at run time is reported through ``rejections`` (input ``parameters``):
-    the per-parameter problems (unknown name, read-only, type, range, finiteness, choices) before
-    rclpy's own descriptor checks, which would refuse some of them first without a word to us;
-    the whole-node check's refusals where it runs, in the on-set callback.
+    The node must be made with :data:`NODE_OPTIONS`. At start-up an unknown name or a value of
+    the wrong type is a BalancerError naming it (the node exits 2); an integer for a double is
+    the double (:meth:`Param.coerce`), at start-up and at run time. Every refused set at run time
+    is reported through ``rejections`` (input ``parameters``), and its reason is the table's own,
+    also for an unknown name (which rclpy would refuse before any callback of ours runs, with
+    "Invalid access to undeclared parameter(s)": the pre-set callback stands rclpy's own
+    ``use_sim_time`` in for it, and the on-set callback refuses that with the reason).
     """
 
     def __init__(self, node: Node, params: Sequence[Param], *, rejections: Rejections,
@@ -76,16 +85,26 @@ class ParameterTable:
         self._check = check
         self._on_change = on_change
         self._declaring = True
-        node.add_pre_set_parameters_callback(self._screen)
-        node.add_on_set_parameters_callback(self._validate)
-        node.add_post_set_parameters_callback(self._applied)
-        unknown = sorted(set(node._parameter_overrides) - set(self.params) - {'use_sim_time'})
+        self._refusal = ''
+        given = {name: node.get_parameter(name).value
+                 for name in node.list_parameters([], 0).names if name not in ROS_OWN}
+        unknown = sorted(set(given) - set(self.params))
         if unknown:
             raise BalancerError(f'{node.get_name()}: unknown parameter(s) {", ".join(unknown)}; '
                                 f'it takes: {", ".join(self.params)}')
+        node.add_pre_set_parameters_callback(self._screen)
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._applied)
         for param in params:
-            value = node.declare_parameter(param.name, param.default, descriptor(param)).value
-            self.values[param.name] = value
+            value = param.default
+            if param.name in given:
+                try:
+                    value = param.coerce(given[param.name])
+                except ParameterError as error:
+                    raise BalancerError(f'{node.get_name()}: parameter {error}') from None
+                node.undeclare_parameter(param.name)
+            self.values[param.name] = node.declare_parameter(
+                param.name, value, descriptor(param), ignore_override=True).value
         self._declaring = False
         reason = self._check(dict(self.values)) if self._check else ''
         if reason:
@@ -94,31 +113,50 @@ class ParameterTable:
     def __getitem__(self, name: str) -> Any:
         return self.values[name]
 
+    def help_text(self) -> str:
+        """Every parameter with unit, range and default, for a node's ``--help``."""
+        return '\n'.join(f'  {param.name} = {param.default!r}: {descriptor(param).description}'
+                          for param in self.params.values())
+
     def problem(self, parameter: Parameter) -> str:
         """Why this one value is refused ('' if fine): unknown, read-only, type, range, choice."""
         param = self.params.get(parameter.name)
         if param is None:
-            if self.node.has_parameter(parameter.name):
-                return ''  # one of rclpy's own (use_sim_time)
+            if parameter.name in ROS_OWN:
+                return ''
             return (f'{parameter.name} is not a parameter of {self.node.get_name()} '
                     f'(its parameters: {", ".join(self.params)})')
         if param.read_only:
             return (f'{param.name} is read-only: it builds the node, so it is given at start-up '
                     f'(--params-file)')
-        if parameter.type_ != Parameter.Type.from_parameter_value(param.default):
-            unit = f' ({param.unit})' if param.unit else ''
-            return (f'{param.name}{unit} must be {_KINDS[type(param.default)]}, got '
-                    f'{parameter.value!r}')
-        return param.problem(parameter.value)
+        try:
+            value = param.coerce(parameter.value)
+        except ParameterError as error:
+            return str(error)
+        return param.problem(value)
 
     def _screen(self, parameters: list[Parameter]) -> list[Parameter]:
-        """Pre-set callback: report the first refused value; the list goes on unchanged."""
-        for parameter in parameters:
+        """Pre-set callback: an integer for a double becomes the double; an unknown name is
+        replaced by rclpy's own parameter, refused by _validate with the reason; the first
+        refused value is reported."""
+        self._refusal = ''
+        screened = []
+        reported = False
+        for given in parameters:
+            param = self.params.get(given.name)
+            parameter = given
+            if (param is not None and isinstance(param.default, float)
+                    and given.type_ == Parameter.Type.INTEGER):
+                parameter = Parameter(given.name, Parameter.Type.DOUBLE, float(given.value))
             reason = self.problem(parameter)
-            if reason:
+            if reason and not reported:
                 self._reject(parameter.name, parameter.value, reason)
-                break
-        return parameters
+                reported = True
+            if param is None and given.name not in ROS_OWN:
+                self._refusal = self._refusal or reason
+                parameter = Parameter(STAND_IN, value=self.node.get_parameter(STAND_IN).value)
+            screened.append(parameter)
+        return screened
 
     def _reject(self, name: str, value: Any, reason: str) -> None:
         kept = f'{name} = {self.values[name]!r}' if name in self.values else 'all parameters'
@@ -128,6 +166,9 @@ class ParameterTable:
     def _validate(self, parameters: list[Parameter]) -> SetParametersResult:
         """On-set callback: refuse with the reason (the per-parameter ones reported by _screen,
         which does not run while the parameters are declared at start-up)."""
+        if self._refusal:
+            reason, self._refusal = self._refusal, ''
+            return SetParametersResult(successful=False, reason=reason)
         proposed = dict(self.values)
         for parameter in parameters:
             param = self.params.get(parameter.name)

@@ -39,7 +39,7 @@ from balancer_plant.parameters import Param, Value
 from balancer_plant.plant_stage import DrivenPlant, PeriodRecord, PlantStage, TorqueSource
 from balancer_plant.ros.conversions import joint_state, stamp, stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
-from balancer_plant.ros.parameters import ParameterTable
+from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
 from balancer_plant.ros.qos import STREAM_QOS
 from balancer_plant.ros.spin import run_node
 from balancer_plant.topics import (
@@ -107,7 +107,7 @@ class PlantNode(Node):
     """Owns the PlantStage; publishes /clock, /joint_states, /plant_status, /robot_markers."""
 
     def __init__(self, name: str = 'plant', **kwargs: object) -> None:
-        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        super().__init__(name, **NODE_OPTIONS, **kwargs)  # type: ignore[arg-type]
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
         p = self.table

@@ -1,8 +1,18 @@
-"""The QoS profiles of the balancer's topics, as rclpy QoSProfiles."""
+"""The QoS profiles of the balancer's topics, as rclpy QoSProfiles; the reference topics'
+pair of subscriptions."""
 
 from __future__ import annotations
 
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from balancer_plant.copies import PairedCopies
 
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -19,9 +29,46 @@ receives them, so the first lockstep step cannot be lost to a discovery race und
 SCHEDULE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Setpoints and trajectories: published ahead of time, kept for subscribers that join later."""
+"""Setpoints and trajectories as the balancer's nodes publish them: published ahead of time,
+kept for subscribers that join later."""
+SCHEDULE_LIVE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.VOLATILE)
+"""The second subscription of a reference topic: volatile, so that it matches a publisher with
+default QoS (reliable, volatile, keep last 10: ``ros2 topic pub``, rqt, Foxglove) as well as a
+transient-local one. DDS matches a transient-local reader only with transient-local writers."""
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """/diagnostics: reliable, and kept (the last 100) for a reader that matches late, such as a
 recorder whose discovery of a node completes after the node refused its first input."""
+
+
+def subscribe_schedule(node: Node, msg_type: Any, topic: str, callback: Callable[[Any], None],
+                       *, raw: bool = False) -> PairedCopies:
+    """Subscribe ``callback`` to a reference topic for publishers of either durability.
+
+    Two subscriptions feed the one callback: SCHEDULE_QOS (transient local: the history of a
+    transient-local publisher reaches a late joiner) and SCHEDULE_LIVE_QOS (volatile: matches a
+    default-QoS publisher); the copy of a sample that comes through both is dropped
+    (:class:`balancer_plant.copies.PairedCopies`). The transient-local one does not warn about
+    the volatile publishers it cannot match: the volatile one takes them.
+    """
+    copies = PairedCopies()
+    lock = threading.Lock()  # a multi-threaded executor runs the two callbacks at once
+
+    def through(side: int) -> Callable[[Any], None]:
+        def receive(message: Any) -> None:
+            # The wire bytes (one serialisation, the same through both), or every field as text
+            # (NaN != NaN, and a serialisation made here has padding bytes of no value).
+            content = message if raw else repr(message)
+            with lock:
+                first = copies.admit(side, content, time.monotonic())
+            if first:
+                callback(message)
+        return receive
+    quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _event: None)
+    node.create_subscription(msg_type, topic, through(0), SCHEDULE_QOS, raw=raw,
+                             event_callbacks=quiet)
+    node.create_subscription(msg_type, topic, through(1), SCHEDULE_LIVE_QOS, raw=raw)
+    return copies
