@@ -37,7 +37,7 @@ FIELDS: dict[type[Any], dict[str, str]] = {
         'fall_reason': 'string', 'hip_torque': 'double', 'q1_reference': 'double',
         'late_commands': 'uint64', 'missing_commands': 'uint64', 'fault': 'string',
         'safe_state': 'boolean', 'safe_state_reason': 'string',
-        'command_latencies': 'sequence<double>'},
+        'command_latencies': 'sequence<double>', 'late_histogram': 'sequence<uint32>'},
 }
 """The fields of each message as the issue specifies them, in order, with rosidl's type names."""
 
@@ -57,7 +57,7 @@ def samples() -> list[Any]:
                     fall_reason='the hip touched the ground', hip_torque=0.4, q1_reference=1.9,
                     late_commands=2, missing_commands=5, fault='no /hip_command',
                     safe_state=True, safe_state_reason='command watchdog',
-                    command_latencies=[0.00042, 0.0011]),
+                    command_latencies=[0.00042, 0.0011], late_histogram=[1990, 9, 0, 1]),
     ]
 
 

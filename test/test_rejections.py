@@ -713,3 +713,18 @@ def test_an_integer_for_a_double_in_a_params_file_is_that_double(
     plant = nodes(PlantNode, cli_args=args)
     assert plant.get_parameter('robot.m1').value == 1.0
     assert plant.model.parameters.m1 == 1.0
+
+
+@ros
+def test_a_real_time_plant_without_its_loop_does_not_start_its_clock_and_names_the_node(
+        probe: Probe) -> None:
+    statuses = probe.listen('/plant_status', PlantStatus)
+    probe.add(PlantNode, mode='realtime', command_timeout=0.5, duration=1.0)
+    assert probe.trigger('/plant/start').success
+    probe.wait_for(lambda: any(s.fault for s in statuses), 'the bounded wait to end')
+    (status,) = statuses  # no step was integrated: the only status is the fault
+    assert int(status.step) == 0
+    assert 'no /hip_command for step 0 (t = 0.000 s) within 0.5 s (the real-time clock starts ' \
+           "on step 0's command)" in status.fault
+    assert 'is the sensors node running?' in status.fault
+    assert not status.safe_state  # the watchdog was never armed

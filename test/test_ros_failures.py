@@ -19,6 +19,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from balancer_bringup_scripts.bag import read_trace_bag, write_trace_bag
+from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import PLANT, graph_params
 from balancer_bringup_scripts.ros.bringup import Graph, RunResult, describe, main, report, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
@@ -123,3 +124,24 @@ def test_the_bringup_reports_a_safe_state_and_a_fall_and_exits_3(
     assert 'link: delay 0 ms, loss 5 % (seed 0): 200 sent, 7 dropped (3.5 %)' in out
     assert '"missing_commands": 0' in (tmp_path / 'metrics.json').read_text()
     assert graph_params(linked, mode='realtime')[PLANT]['command_watchdog'] == COMMAND_WATCHDOG
+
+
+def test_real_time_in_separate_processes_starts_its_clock_on_step_0s_own_command(
+        tmp_path: Path) -> None:
+    """The loop is closed before the clock runs: step 0 is integrated with the controller's
+    command for step 0, however long the processes take to answer the first time. (The watchdog
+    is widened: this is about the start, not about the load of the machine.)"""
+    scenario = load_scenario('straighten').with_overrides(duration=0.3)
+    params = graph_params(scenario, mode='realtime')
+    params[PLANT]['command_watchdog'] = 100.0
+    result = run_graph(scenario, params, tmp_path / 'bag', single_process=False)
+    assert result.fault == ''
+    statuses = messages(tmp_path / 'bag', '/plant_status')
+    assert int(statuses[0].step) == 0
+    assert list(statuses[0].late_histogram) == [1]  # step 0's own command, in time
+    commands = messages(tmp_path / 'bag', '/hip_command')
+    assert int(commands[0].step) == 0
+    assert statuses[0].hip_torque == pytest.approx(commands[0].value)  # and it was applied
+    timing = read_command_timing(tmp_path / 'bag')
+    assert sum(timing.late_histogram) == len(timing.latency)  # every arrival counted once
+    assert timing.steps == len(result.trace) == 301

@@ -185,7 +185,7 @@ def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, obj
             q1_reference=rows['q1_ref'][k], late_commands=int(rows['late_commands'][k]),
             missing_commands=int(rows['missing_commands'][k]), fault='',
             safe_state=rows['safe_state'][k] > 0.5, safe_state_reason='',
-            command_latencies=np.zeros(0))
+            command_latencies=np.zeros(0), late_histogram=np.zeros(0, dtype=np.uint32))
 
 
 def stamp_ns(t: float) -> int:

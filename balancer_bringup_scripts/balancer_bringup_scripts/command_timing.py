@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from balancer_bringup_scripts.bag import BagError, open_bag
+from balancer_plant.stepping import late_summary
 from balancer_plant.topics import PLANT_STATUS
 
 
@@ -31,12 +32,14 @@ class CommandTiming:
     late: int
     """Commands that arrived after their step was integrated (real-time mode)."""
     missing: int
-    """Steps integrated without their own command (real-time mode)."""
+    """Steps no command answered at all (real-time mode: lost or never sent)."""
+    late_histogram: tuple[int, ...] = ()
+    """Commands by periods late: index i counts those i periods late (real-time mode)."""
 
     @property
     def late_or_missing_fraction(self) -> float:
-        """Share of the steps that ran without their own command (a late one is also missing)."""
-        return self.missing / self.steps if self.steps else math.nan
+        """Share of the steps integrated without their own command in time (late or none)."""
+        return (self.late + self.missing) / self.steps if self.steps else math.nan
 
     def percentile_ms(self, q: float) -> float:
         """The q-th percentile (0-100) of the latencies (ms); NaN if no command arrived."""
@@ -45,7 +48,7 @@ class CommandTiming:
     def summary(self) -> dict[str, Any]:
         """The figures as a JSON-ready mapping."""
         return {'steps': self.steps, 'commands': len(self.latency), 'late': self.late,
-                'missing': self.missing,
+                'missing': self.missing, 'late_histogram': list(self.late_histogram),
                 'late_or_missing_fraction': self.late_or_missing_fraction,
                 'latency_p50_ms': self.percentile_ms(50), 'latency_p99_ms': self.percentile_ms(99),
                 'latency_max_ms': self.percentile_ms(100)}
@@ -57,8 +60,15 @@ class CommandTiming:
             return ''
         return (f'latency p50 {self.percentile_ms(50):.3f} ms, p99 {self.percentile_ms(99):.3f} '
                 f'ms, max {self.percentile_ms(100):.3f} ms over {len(self.latency)} commands; '
-                f'{self.missing} of {self.steps} steps without their own command '
-                f'({100 * self.late_or_missing_fraction:.2f} %), {self.late} late')
+                f'{self.late + self.missing} of {self.steps} steps without their own command in '
+                f'time ({100 * self.late_or_missing_fraction:.2f} %): {self.late} late, '
+                f'{self.missing} never came{self.lateness()}')
+
+    def lateness(self) -> str:
+        """'; lateness: 1990 in time, ...' from the histogram ('' without one)."""
+        if not self.late_histogram:
+            return ''
+        return f'; lateness: {late_summary(list(self.late_histogram))}'
 
 
 def read_command_timing(folder: Path) -> CommandTiming:
@@ -77,4 +87,5 @@ def read_command_timing(folder: Path) -> CommandTiming:
             steps += not (status.fallen or status.fault)
     return CommandTiming(np.asarray(latency, dtype=np.float64), steps,
                          0 if last is None else int(last.late_commands),
-                         0 if last is None else int(last.missing_commands))
+                         0 if last is None else int(last.missing_commands),
+                         tuple(int(v) for v in getattr(last, 'late_histogram', ())))

@@ -85,6 +85,7 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
         params[LINK] = {'delay': float(link.delay), 'loss': float(link.loss),
                         'seed': int(link.seed)}
         plant['clock_every'] = 1  # the relay releases commands on the plant's /clock
+        plant['closed_loop_start'] = False  # ... so step 0's command waits for the clock to run
     return params
 
 

@@ -42,7 +42,7 @@ from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
-from balancer_plant.ros.qos import STREAM_QOS, subscribe_schedule
+from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS, subscribe_schedule
 from balancer_plant.ros.spin import run_node
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
@@ -106,7 +106,7 @@ class ControllerNode(Node):
         self.reference_pub = self.create_publisher(JointStateMsg, JOINT_STATES_REFERENCE,
                                                    STREAM_QOS)
         self.create_subscription(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
-                                 STREAM_QOS)
+                                 LATEST_QOS)
         subscribe_schedule(self, BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint)
         subscribe_schedule(self, JointTrajectory, HIP_TRAJECTORY, self._on_trajectory)
         self.create_service(Trigger, '~/reference_status', self._on_status)

@@ -24,7 +24,7 @@ from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
-from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS
 from balancer_plant.ros.spin import run_node
 from balancer_plant.topics import (
     JOINT_NAMES,
@@ -91,7 +91,7 @@ class SensorNode(Node):
                              if self.table['publish_measured'] else None)
         self.estimated_pub = self.create_publisher(JointStateMsg, JOINT_STATES_ESTIMATED,
                                                    STREAM_QOS)
-        self.create_subscription(JointStateMsg, JOINT_STATES, self._on_state, STREAM_QOS)
+        self.create_subscription(JointStateMsg, JOINT_STATES, self._on_state, LATEST_QOS)
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:

@@ -2,10 +2,13 @@
 
 Lockstep (default): publishes /clock and /joint_states of step k, then integrates step k only when
 the /hip_command (and /joint_states/reference) answering step k has arrived; a bounded wait names
-the missing input. Real-time: steps on the wall clock with the latest command, counting late and
-missing ones; a command watchdog (``command_watchdog`` s of sim time without a fresh command)
-puts the actuator in its safe state for good (zero hip torque; with the servo, servo off at 0 V).
-Starts stepping when its ``~/start`` service is called (std_srvs/Trigger).
+the missing input. Real-time: step 0 as in lockstep (the loop is closed before the clock runs,
+within the same bounded wait), then on the wall clock with the latest command, counting every
+command by how many periods late it came and the steps no command answered; a command watchdog
+(``command_watchdog`` s of sim time without a fresh command) puts the actuator in its safe state
+for good (zero hip torque; with the servo, servo off at 0 V). When to step is decided by the pure
+steppers of :mod:`balancer_plant.stepping`; the node publishes and integrates. Starts stepping
+when its ``~/start`` service is called (std_srvs/Trigger).
 
 A /hip_command whose value is not finite is refused (logged, on /diagnostics) and the previous
 valid command's value (before any, the hold command) stands in for it, so the step is still
@@ -42,6 +45,7 @@ from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
 from balancer_plant.ros.qos import STREAM_QOS
 from balancer_plant.ros.spin import run_node
+from balancer_plant.stepping import LockstepStepper, RealtimeStepper, late_summary, step_ns
 from balancer_plant.topics import (
     CLOCK,
     HIP_COMMAND,
@@ -83,6 +87,9 @@ PARAMS: list[Param] = [
     Param('command_timeout', 5.0, 's', 'lockstep: wall-clock wait for a step\'s command before '
           'the plant reports the missing input and stops', minimum=0.0, exclusive_minimum=True,
           maximum=3600.0, read_only=False),
+    Param('closed_loop_start', True, '', 'real time: integrate step 0 on its own command (within '
+          'command_timeout) before the wall clock runs; off behind a link relay whose delay runs '
+          'on this clock (the relay would hold step 0\'s command until the clock moved)'),
     Param('clock_every', 10, '1', 'publish /clock every this many steps (100 Hz at 1 kHz: '
           'for sim-time tools; the lockstep handshake uses the stamps, not /clock)', minimum=1,
           maximum=1_000_000, read_only=False),
@@ -127,10 +134,12 @@ class PlantNode(Node):
         """Real time can integrate the first steps before the first reference arrives: until
         then the plant reports the balanced q1 of its initial hip angle (the scenario's
         reference before its first command), not NaN, which no metric could measure."""
-        self.late = self.missing = 0
         self._applied = 0.0
         """Hip torque applied over the last step (N m): the effort of /joint_states."""
-        self.waiting_since = time.monotonic()
+        self.lockstep_wait = LockstepStepper(self.period)
+        """Lockstep, and step 0 of real time: step k waits for its command and reference."""
+        self.realtime = RealtimeStepper(self.period)
+        """Real time after step 0: the wall clock, lateness histogram, missing steps."""
         self.latency = CommandLatency()
         self.clock_pub = self.create_publisher(Clock, CLOCK, STREAM_QOS)
         self.joint_pub = self.create_publisher(JointStateMsg, JOINT_STATES, STREAM_QOS)
@@ -142,7 +151,9 @@ class PlantNode(Node):
         self.create_service(Trigger, '~/start', self._on_start)
         self._hold = self.stage.plant.hold_command()
         self.ticker: Timer | None = None
-        self.watchdog = self.create_timer(0.05, self._watch)
+        """Real time: the wall-clock timer, made once step 0 is integrated."""
+        self.wait_timer = self.create_timer(0.05, self._check_wait)
+        """Checks the bounded wait of a lockstep step (and of real time's step 0)."""
         self.command_watchdog = CommandWatchdog()
         """Real-time mode: trips after command_watchdog s without a fresh command (latched)."""
         self._safe_reason = ''
@@ -173,21 +184,36 @@ class PlantNode(Node):
         self.phase = 'running'
         response.success, response.message = True, f'{self.get_parameter("mode").value} run'
         self.get_logger().info(f'starting ({response.message}, {self.samples} steps)')
+        if not self.lockstep and not self.table['closed_loop_start']:
+            self._start_clock()
         self._publish_sample()
-        if not self.lockstep:
-            self.ticker = self.create_timer(self.period, self._tick)
         return response
 
+    def _start_clock(self) -> None:
+        """Real time: the wall clock runs from now, step 0 is integrated at once."""
+        self.realtime.start(time.monotonic())
+        self.ticker = self.create_timer(self.period, self._tick)
+
     def _t(self, k: int) -> tuple[float, int]:
-        t = k * self.period
-        return t, round(t * 1e9)
+        return k * self.period, step_ns(k, self.period)
+
+    @property
+    def late(self) -> int:
+        """Commands that arrived after their step was integrated (real time)."""
+        return self.realtime.late
+
+    @property
+    def missing(self) -> int:
+        """Steps no command answered (real time), known so far."""
+        return self.realtime.missing
 
     def _publish_sample(self) -> None:
         """Step k's state: fall check, then /clock, /joint_states (and markers)."""
         if self.k >= self.samples:
             self.phase = 'done'
             self.get_logger().info(f'run complete: {self.k} steps; late commands {self.late}, '
-                                   f'missing commands {self.missing}')
+                                   f'missing commands '
+                                   f'{self.realtime.missing_at_end(self.k)}')
             return
         state = self.stage.state
         t, ns = self._t(self.k)
@@ -203,7 +229,8 @@ class PlantNode(Node):
                                            (0.0, self._applied)))
         if self.k % int(self.table['marker_every']) == 0:
             self.marker_pub.publish(robot_markers(self.model, state, stamp(ns)))
-        self.waiting_since = now = time.monotonic()
+        now = time.monotonic()
+        self.lockstep_wait.published(now)
         self.latency.published(self.k, now)
 
     def _on_reference(self, message: JointStateMsg) -> None:
@@ -218,17 +245,17 @@ class PlantNode(Node):
                     self.q1_reference = self.model.balanced_q1(q2)
                 except TargetError:
                     self.q1_reference = math.nan
-        if self.lockstep:
-            self._try_advance()
+        self._try_lockstep()
 
     def _on_command(self, message: HipCommand) -> None:
+        """A /hip_command: admitted (checked), then counted and used."""
         self.latency.answered(message.step, time.monotonic())
         message = self._admit(message)
-        if message.step < self.k and self.phase == 'running':
-            self.late += 1
+        if (self.realtime.started and self.phase == 'running'
+                and not self.realtime.arrived(int(message.step), self.k)):
+            return  # a repeat or an older command: the newer one stands
         self.command = message
-        if self.lockstep:
-            self._try_advance()
+        self._try_lockstep()
 
     def _admit(self, message: HipCommand) -> HipCommand:
         """The command as the plant uses it: a non-finite value is refused and the previous
@@ -245,22 +272,30 @@ class PlantNode(Node):
         substitute.header = message.header
         return substitute
 
-    def _try_advance(self) -> None:
-        command = self.command
-        _, ns = self._t(self.k)
-        if (self.phase != 'running' or command is None or command.step != self.k
-                or self.reference_ns != ns):
+    def _try_lockstep(self) -> None:
+        """Integrate the present step if it is a lockstep one (every step in lockstep, step 0 in
+        real time) and its command and reference are in; step 0 in real time starts the clock."""
+        if self.phase != 'running' or self.realtime.started:
             return
+        command = self.command
+        step = None if command is None else int(command.step)
+        if not self.lockstep_wait.ready(self.k, step, self.reference_ns):
+            return
+        if not self.lockstep:
+            assert command is not None
+            self._start_clock()
+            self.realtime.arrived(int(command.step), self.k)
+            self.get_logger().info('step 0 answered: the loop is closed, the real-time clock '
+                                   'starts')
         self._advance(command)
 
     def _tick(self) -> None:
-        if self.phase != 'running':
-            return
-        command = self.command
-        if command is None or command.step != self.k:
-            self.missing += 1
-        self._watch_commands(command)
-        self._advance(command)
+        """Real time: integrate the steps the wall clock has made due, with the latest command."""
+        for _ in range(self.realtime.due(self.k, time.monotonic())):
+            if self.phase != 'running':
+                return
+            self._watch_commands(self.command)
+            self._advance(self.command)
 
     def _watch_commands(self, command: HipCommand | None) -> None:
         """The real-time command watchdog: trip into the safe state once, say so once."""
@@ -297,33 +332,45 @@ class PlantNode(Node):
 
     def _status(self, ns: int, *, record: PeriodRecord = _NO_PERIOD, fallen: str = '',
                 fault: str = '') -> PlantStatus:
+        last = self.realtime.started and self.k + 1 >= self.samples
+        missing = self.realtime.missing_at_end(self.k + 1) if last else self.missing
         message = PlantStatus(
             sim_time=self.k * self.period, step=self.k, motor_voltage=float(record.voltage),
             motor_current=float(record.current), servo_saturated=bool(record.saturated),
             fallen=bool(fallen), fall_reason=fallen, hip_torque=float(record.hip_torque),
             q1_reference=self.q1_reference, late_commands=self.late,
-            missing_commands=self.missing, fault=fault, safe_state=self.stage.switched_off,
-            safe_state_reason=self._safe_reason, command_latencies=self.latency.take())
+            missing_commands=missing, fault=fault, safe_state=self.stage.switched_off,
+            safe_state_reason=self._safe_reason, command_latencies=self.latency.take(),
+            late_histogram=self.realtime.histogram())
         message.header.stamp = stamp(ns)
         return message
 
     # --- the bounded wait -----------------------------------------------------------------
-    def _watch(self) -> None:
-        if self.phase != 'running' or not self.lockstep:
+    def _check_wait(self) -> None:
+        """A lockstep step (or real time's step 0) waiting too long: a fault naming the missing
+        input and the node that should send it."""
+        if self.phase != 'running' or self.realtime.started:
             return
         timeout = float(self.table['command_timeout'])
-        if time.monotonic() - self.waiting_since <= timeout:
+        if not self.lockstep_wait.overdue(time.monotonic(), timeout):
             return
         t, _ = self._t(self.k)
         if self.command is None or self.command.step != self.k:
             missing = HIP_COMMAND
-            hint = (f'{self.count_publishers("/hip_command")} publisher(s) of /hip_command, '
-                    f'{self.count_subscribers("/joint_states")} subscriber(s) of /joint_states')
+            commanders = self.count_publishers(HIP_COMMAND)
+            readers = self.count_subscribers(JOINT_STATES)
+            hint = (f'{commanders} publisher(s) of {HIP_COMMAND}, {readers} subscriber(s) of '
+                    f'{JOINT_STATES}; ' + ('is the sensors node running?' if not readers else
+                                           'is the controller node running?' if not commanders
+                                           else 'are the sensors and controller nodes running '
+                                           'and the controller given a reference?'))
         else:
             missing = JOINT_STATES_REFERENCE
-            hint = f'{self.count_publishers(missing)} publisher(s) of {missing}'
-        self._fault(f'no {missing} for step {self.k} (t = {t:.3f} s) within {timeout:g} s: '
-                    f'{hint}; is the controller (or sensor) node running?', rejected_input='')
+            hint = (f'{self.count_publishers(missing)} publisher(s) of {missing}; is the '
+                    f'controller node running?')
+        clock = '' if self.lockstep else ' (the real-time clock starts on step 0\'s command)'
+        self._fault(f'no {missing} for step {self.k} (t = {t:.3f} s) within {timeout:g} s'
+                    f'{clock}: {hint}', rejected_input='')
 
     def _fault(self, reason: str, rejected_input: str = 'hip_command') -> None:
         """Stop stepping; PlantStatus.fault says why. A fault caused by a bad input (by default a
@@ -343,8 +390,9 @@ class PlantNode(Node):
         if not self.lockstep:
             tripped = self.command_watchdog.tripped_at
             safe = '' if tripped is None else f'; safe state since step {tripped}'
-            self.get_logger().info(f'stopped at step {self.k}: late commands {self.late}, '
-                                   f'missing commands {self.missing}{safe}')
+            self.get_logger().info(f'stopped at step {self.k}: late commands {self.late} '
+                                   f'({late_summary(self.realtime.histogram())}), missing '
+                                   f'commands {self.realtime.missing_at_end(self.k)}{safe}')
         super().destroy_node()
 
 

@@ -26,6 +26,14 @@ second at 1 kHz of slack for every reader, for a few hundred kB per topic.
 Transient local: a reader whose match with a writer completes after the writer's first samples
 (discovery is per pair of endpoints and can lag the graph-level counts the bringup checks) still
 receives them, so the first lockstep step cannot be lost to a discovery race under load."""
+LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""A state reader of the loop (the sensors' /joint_states, the controller's estimate): only the
+newest unread message. In lockstep there is never more than one outstanding, so nothing changes;
+in real time a node that fell behind answers the present step instead of working through a queue
+of stale ones (measured before: the queue grew to a 0.6 s command latency in separate processes
+under load and the robot fell). The recorder and the plant's command reader keep deep queues."""
 SCHEDULE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
