@@ -25,7 +25,7 @@ from balancer_bringup_scripts.bag import read_trace_bag
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import PLANT, graph_params, params_yaml
 from balancer_bringup_scripts.metrics import compute_metrics
-from balancer_bringup_scripts.ros.bringup import Graph, describe, run_graph
+from balancer_bringup_scripts.ros.bringup import RECORDER_WINDOW, Graph, describe, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import SERIES, Trace
@@ -355,3 +355,101 @@ def test_a_params_file_of_the_wrong_type_is_bad_input_and_an_integer_a_double(
                           *layout, cwd=tmp_path)
         assert run.returncode == 0, run.stderr
         assert 'Traceback' not in run.stderr
+
+
+def test_a_stalled_recorder_holds_the_lockstep_plant_and_the_bag_is_complete(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The recorder stops reporting its progress (as a stalled one does): the plant runs at most
+    recorder_window steps ahead of what the recorder last reported, then waits; once the
+    recorder reports again, the run ends with every per-step message of every step in the bag."""
+    scenario = short('straighten', 2.0)
+    graph = graph_in_process(tmp_path, scenario)
+    plant = node_of(graph, PlantNode)
+    recorder = graph.recorder
+    try:
+        graph.start()
+        graph.wait_for(lambda: recorder.counts['/plant_status'] >= 200, 60, 'step 200')
+        monkeypatch.setattr(recorder, 'publish_progress', lambda: None)
+        window = int(plant.table['recorder_window'])
+        assert window == RECORDER_WINDOW
+        limit = plant.recorded + window + 1  # the first step it may not integrate
+        graph.wait_for(lambda: plant.k >= limit, 60, 'the window to fill')
+        deadline = time.monotonic() + 1.0
+        graph.wait_for(lambda: time.monotonic() > deadline, 5, 'a second of stall')
+        assert plant.k == limit  # held there: not one step further
+        monkeypatch.undo()
+        recorder.publish_progress()
+        assert graph.run(None) == ''
+        gaps = graph.drain()
+    finally:
+        graph.close(describe(scenario, recorder, 'angular_momentum'))
+    assert gaps == {}
+    assert len(read_trace_bag(tmp_path / 'bag')) == 2001
+
+
+def test_a_sigstopped_recorder_process_loses_nothing(tmp_path: Path) -> None:
+    """Separate processes, open-ended (--duration 0): the bringup process (where the recorder
+    lives) is stopped for 1 s and continued; after Ctrl-C the bag holds every step of every
+    per-step topic and the bringup reports no gap."""
+    bag = tmp_path / 'bag'
+    bringup, _ = open_ended_bringup(bag)
+    try:
+        bringup.send_signal(signal.SIGSTOP)
+        time.sleep(1.0)  # the stall itself (the issue's scenario), not a wait for a result
+        bringup.send_signal(signal.SIGCONT)
+        size = recorded_bytes(bag)
+        deadline = time.monotonic() + 60.0
+        while recorded_bytes(bag) < size + 2**20 and time.monotonic() < deadline:
+            time.sleep(0.05)  # recording again after the stall
+        bringup.send_signal(signal.SIGINT)
+        output, _ = bringup.communicate(timeout=120)
+    finally:
+        if bringup.poll() is None:
+            bringup.kill()
+    assert bringup.returncode == 0, output
+    assert 'the bag lacks' not in output
+    (mcap_file,) = bag.glob('*.mcap')
+    with mcap_file.open('rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        steps: dict[str, list[int]] = {}
+        for _, channel, _, message in reader.iter_decoded_messages(
+                topics=['/hip_command', '/controller_state', '/plant_status']):
+            steps.setdefault(channel.topic, []).append(int(message.step))
+    integrated = len(steps['/plant_status'])
+    assert integrated > 1000
+    for topic in ('/hip_command', '/controller_state', '/plant_status'):
+        assert steps[topic][:integrated] == list(range(integrated)), topic
+    assert len(read_trace_bag(bag)) == integrated
+
+
+def test_balancer_cmds_setpoint_is_in_the_bag(tmp_path: Path) -> None:
+    """An open-ended run in this process, a setpoint from balancer-cmd: applied and recorded."""
+    scenario = load_scenario('straighten')
+    params = graph_params(scenario, run_forever=True)
+    graph = Graph(scenario, params, tmp_path / 'bag', single_process=True, work=tmp_path)
+    try:
+        graph.start_nodes()
+        graph.connect()
+        graph.start()
+        graph.wait_for(lambda: graph.recorder.counts['/plant_status'] >= 100, 60, 'step 100')
+        cmd = subprocess.Popen([sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.cli_cmd',
+                                'setpoint', '-20deg'], stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+        graph.wait_for(lambda: cmd.poll() is not None, 60, 'balancer-cmd to finish')
+        output = cmd.communicate()[0]
+        assert cmd.returncode == 0, output
+        assert 'accepted by the controller' in output
+        graph.wait_for(lambda: graph.recorder.counts['/balance_setpoint'] >= 2, 5,
+                       'the recorder to hold both setpoints')
+        graph.interrupted = True  # as Ctrl-C: the run stops where it is
+        graph.run(None)
+        graph.drain()
+    finally:
+        graph.close(describe(scenario, graph.recorder, 'angular_momentum'))
+    (mcap_file,) = (tmp_path / 'bag').glob('*.mcap')
+    with mcap_file.open('rb') as stream:
+        targets = [m.q2 for _, _, _, m in make_reader(
+            stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=['/balance_setpoint'])]
+    assert targets[-1] == pytest.approx(math.radians(-20.0))
+    assert len(targets) == 2  # the scenario's and balancer-cmd's, each once

@@ -43,6 +43,19 @@ DIAGNOSTICS = '/diagnostics'
 """diagnostic_msgs/DiagnosticArray (REP 107): every input a node refused, one status each, level
 ERROR, name '<node>/<input>', message the reason (balancer_plant.ros.Rejections)."""
 
+RECORDER_PROGRESS = '/recorder/progress'
+"""std_msgs/UInt64 from the bringup's recorder: how many steps it holds of every per-step topic
+(every RECORDER_PROGRESS_EVERY statuses). A lockstep plant with ``recorder_window`` > 0 does not
+run more than that many steps ahead of it, so a stalled recorder loses nothing. Not recorded."""
+RECORDER_PROGRESS_EVERY = 50
+"""Steps between two /recorder/progress messages."""
+
+STEP_TOPICS = (JOINT_STATES, JOINT_STATES_ESTIMATED, JOINT_STATES_REFERENCE, CONTROLLER_STATE,
+               HIP_COMMAND, PLANT_STATUS)
+"""One message per step on each in lockstep: what the recorder must hold of every step."""
+PLANT_TOPICS = (JOINT_STATES, PLANT_STATUS)
+"""One message per step on each in real time too (the other nodes may skip or lose steps)."""
+
 TOPIC_TYPES: dict[str, str] = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     JOINT_STATES: 'sensor_msgs/msg/JointState',

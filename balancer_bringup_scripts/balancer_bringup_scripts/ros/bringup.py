@@ -78,6 +78,8 @@ from balancer_plant.topics import (
     JOINT_STATES_ESTIMATED,
     JOINT_STATES_REFERENCE,
     PLANT_STATUS,
+    PLANT_TOPICS,
+    STEP_TOPICS,
 )
 
 MODULES = {PLANT: 'balancer_plant.ros.plant_node', SENSORS: 'balancer_control.ros.sensor_node',
@@ -85,14 +87,13 @@ MODULES = {PLANT: 'balancer_plant.ros.plant_node', SENSORS: 'balancer_control.ro
            REFERENCE: 'balancer_bringup_scripts.ros.reference_node',
            LINK: 'balancer_plant.ros.link_node'}
 """The module each node runs from (``python -m``), by node name."""
-STEP_TOPICS = (JOINT_STATES, JOINT_STATES_ESTIMATED, JOINT_STATES_REFERENCE, CONTROLLER_STATE,
-               HIP_COMMAND, PLANT_STATUS)
-"""One message per step on each in lockstep: what the recorder must have before closing the bag."""
-PLANT_TOPICS = (JOINT_STATES, PLANT_STATUS)
-"""One message per step on each in real time too (the other nodes may skip or lose steps)."""
 LINK_REMAP = ['-r', f'{HIP_COMMAND}:={LINK_INPUT}']
 """The controller's remapping when the link relay sits between it and the plant."""
 CONNECT_TIMEOUT = 60.0
+DRAIN_TIMEOUT = 30.0
+"""s the bringup waits at the end for the recorder to catch up before it reports the gaps."""
+RECORDER_WINDOW = 500
+"""Steps a lockstep plant may run ahead of the bringup's recorder (its writers keep 1000)."""
 """Bound (s) on discovery, on the reference reaching the controller, and on draining the bag."""
 ANSWER_TIMEOUT = 2.0
 """How long (s) a status request may go unanswered before it is asked again."""
@@ -121,6 +122,8 @@ class RunResult:
     """Wall time (s) from the plant's start to the end of the run (start-up excluded)."""
     link: dict[str, int] | None = None
     """The relay's counts (sent, dropped, delivered, pending) when a link was in the graph."""
+    gaps: dict[str, int] | None = None
+    """Per-step topics the bag lacks steps of: topic -> steps not recorded (none: {})."""
 
     def real_time_factor(self, period: float) -> float:
         """Simulated seconds per wall second of the stepping (0 if nothing was stepped)."""
@@ -177,6 +180,8 @@ class Graph:
     def __init__(self, scenario: Scenario, params: GraphParams, bag: Path | None, *,
                  single_process: bool, work: Path) -> None:
         self.scenario = scenario
+        if bag is not None and params[PLANT]['mode'] == 'lockstep':  # the plant waits for it
+            params = {**params, PLANT: {**params[PLANT], 'recorder_window': RECORDER_WINDOW}}
         self.params = params
         self.params_file = work / 'graph_params.yaml'
         self.params_file.write_text(params_yaml(params), encoding='utf-8')
@@ -376,22 +381,25 @@ class Graph:
             return str(error)
         return outcome[0] if outcome else ''
 
-    def drain(self) -> None:
-        """Wait until the recorder holds every step's message on every per-step topic.
+    def drain(self) -> dict[str, int]:
+        """Wait (bounded) until the recorder holds every step's message on every per-step topic;
+        the gaps that remain, by topic (steps the plant integrated that the bag lacks).
 
         In real time only the plant's own topics: the other nodes may skip steps (late or lost
         commands, a stalled controller), and that is what such a run is about.
         """
         if self.recorder.writer is None:
-            return
+            return {}
         counts = self.recorder.counts
         rows = self.recorder.steps
         topics = STEP_TOPICS if self.params[PLANT]['mode'] == 'lockstep' else PLANT_TOPICS
 
         def complete() -> bool:
             return all(counts[topic] >= rows for topic in topics)
-        self.wait_for(complete, CONNECT_TIMEOUT, f'the recorder to receive all {rows} steps',
-                      check_children=False)
+        with contextlib.suppress(GraphError):
+            self.wait_for(complete, DRAIN_TIMEOUT, f'the recorder to receive all {rows} steps',
+                          check_children=False)
+        return {topic: rows - counts[topic] for topic in topics if counts[topic] < rows}
 
     def safe_state(self) -> str:
         """The plant's report if its command watchdog tripped (it latches), else ''."""
@@ -420,10 +428,14 @@ class Graph:
 
 
 def run_description(scenario: Scenario, recorder: Recorder, controller: str,
-                    link: dict[str, int] | None = None) -> Trace:
-    """The run's description as a trace without rows: scenario, controller, windows, the fall."""
+                    link: dict[str, int] | None = None,
+                    gaps: dict[str, int] | None = None) -> Trace:
+    """The run's description as a trace without rows: scenario, controller, windows, the fall,
+    the link's counts and the recording's gaps (per topic, steps the bag lacks)."""
     fall = recorder.fall
-    counts = {} if link is None else {'link': link_summary(link)}
+    counts: dict[str, Any] = {} if link is None else {'link': link_summary(link)}
+    if gaps:
+        counts['recording_gaps'] = dict(gaps)
     return Trace.allocate(0, scenario=scenario.name, controller=controller,
                           step=step_window(scenario), tracking_window=scenario.tracking_window,
                           link_lengths=(scenario.robot.l1, scenario.robot.l2),
@@ -434,9 +446,9 @@ def run_description(scenario: Scenario, recorder: Recorder, controller: str,
 
 
 def describe(scenario: Scenario, recorder: Recorder, controller: str,
-             link: dict[str, int] | None = None) -> str:
+             link: dict[str, int] | None = None, gaps: dict[str, int] | None = None) -> str:
     """The /run_info JSON of the run, as bag.run_info_json writes it for offline traces."""
-    return run_info_json(run_description(scenario, recorder, controller, link))
+    return run_info_json(run_description(scenario, recorder, controller, link, gaps))
 
 
 def link_summary(counts: dict[str, int]) -> str:
@@ -459,6 +471,7 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path | None, *,
         fault = ''
         stepping = 0.0
         link = None
+        gaps: dict[str, int] = {}
         try:
             graph.start_nodes()
             graph.connect()
@@ -466,8 +479,8 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path | None, *,
             started = time.perf_counter()
             fault = graph.run(progress)
             stepping = time.perf_counter() - started
-            if not fault:
-                graph.drain()
+            if not fault:  # a failed graph's recording is incomplete anyway: no wait
+                gaps = graph.drain()
             fault = fault or graph.safe_state()
             link = graph.link_counts()
         except KeyboardInterrupt:
@@ -476,7 +489,7 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path | None, *,
             fault = fault or str(error)
         finally:
             graph.close(describe(scenario, graph.recorder, str(params[CONTROLLER]['controller']),
-                                 link))
+                                 link, gaps))
             signal.signal(signal.SIGINT, signal.default_int_handler)
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
     steps = graph.recorder.steps
@@ -484,7 +497,7 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path | None, *,
         description = run_description(scenario, graph.recorder,
                                       str(params[CONTROLLER]['controller']), link)
         return RunResult(None, description, fault, steps, stepping, link)
-    return RunResult(bag, read_trace_bag(bag), fault, steps, stepping, link)
+    return RunResult(bag, read_trace_bag(bag), fault, steps, stepping, link, gaps)
 
 
 BRINGUP_EPILOG = """\
@@ -591,6 +604,9 @@ def report(result: RunResult, scenario: Scenario, controller: str,
         print(f'no bag (--no-bag): {result.steps} steps')
     else:
         print(f'bag: {result.bag} ({len(trace)} steps)')
+        for topic, missing in (result.gaps or {}).items():
+            print(f'warning: the bag lacks {missing} of the plant\'s {result.steps} steps on '
+                  f'{topic} (in /run_info: recording_gaps)', file=sys.stderr)
     if result.stepping_s > 0 and result.steps:
         print(f'stepped in {result.stepping_s:.2f} s wall '
               f'({result.real_time_factor(scenario.control_period):.2f}x real time)')

@@ -20,18 +20,22 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
+from std_msgs.msg import UInt64
 
 from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag_types import balancer_typestore
-from balancer_plant.ros.qos import subscribe_schedule
+from balancer_plant.ros.qos import LATEST_QOS, subscribe_schedule
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
     DIAGNOSTICS,
     GRAPH_TOPIC_TYPES,
     HIP_TRAJECTORY,
     PLANT_STATUS,
+    RECORDER_PROGRESS,
+    RECORDER_PROGRESS_EVERY,
     ROBOT_MARKERS,
     RUN_INFO,
+    STEP_TOPICS,
 )
 
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20_000,
@@ -92,6 +96,7 @@ class Recorder(Node):
             self.create_subscription(self._status_type, PLANT_STATUS, self._follow_status,
                                      RECORD_QOS, raw=True)
             return
+        self.progress_pub = self.create_publisher(UInt64, RECORDER_PROGRESS, LATEST_QOS)
         for topic, msgtype in GRAPH_TOPIC_TYPES.items():
             if topic == RUN_INFO:
                 continue
@@ -150,12 +155,18 @@ class Recorder(Node):
                 self.sim_ns = cdr_stamp_ns(raw)
                 write(connection, self.sim_ns, raw)
                 self._follow_status(raw)
+                if counts[PLANT_STATUS] % RECORDER_PROGRESS_EVERY == 0:
+                    self.publish_progress()
         else:
             def record(raw: bytes) -> None:
                 self.sim_ns = cdr_stamp_ns(raw)
                 write(connection, self.sim_ns, raw)
                 counts[topic] += 1
         return record
+
+    def publish_progress(self) -> None:
+        """Tell a lockstep plant how many steps the bag holds of every per-step topic."""
+        self.progress_pub.publish(UInt64(data=min(self.counts[t] for t in STEP_TOPICS)))
 
     def close(self, run_info: str) -> Path | None:
         """Write the run's /run_info message and metadata, and close the bag (if recording)."""

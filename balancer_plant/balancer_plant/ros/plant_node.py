@@ -27,6 +27,7 @@ from rclpy.node import Node
 from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState as JointStateMsg
+from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -43,7 +44,7 @@ from balancer_plant.plant_stage import DrivenPlant, PeriodRecord, PlantStage, To
 from balancer_plant.ros.conversions import joint_state, stamp, stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
-from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS
 from balancer_plant.ros.spin import run_node
 from balancer_plant.stepping import LockstepStepper, RealtimeStepper, late_summary, step_ns
 from balancer_plant.topics import (
@@ -54,6 +55,7 @@ from balancer_plant.topics import (
     JOINT_STATES,
     JOINT_STATES_REFERENCE,
     PLANT_STATUS,
+    RECORDER_PROGRESS,
     ROBOT_MARKERS,
 )
 from balancer_plant.watchdog import (
@@ -90,6 +92,10 @@ PARAMS: list[Param] = [
     Param('closed_loop_start', True, '', 'real time: integrate step 0 on its own command (within '
           'command_timeout) before the wall clock runs; off behind a link relay whose delay runs '
           'on this clock (the relay would hold step 0\'s command until the clock moved)'),
+    Param('recorder_window', 0, '1', 'lockstep: steps the plant may run ahead of a recorder '
+          'that reports on /recorder/progress (the bringup sets 500 when it records), so that a '
+          'stalled recorder loses nothing; 0: no recorder to wait for', minimum=0,
+          maximum=900),
     Param('clock_every', 10, '1', 'publish /clock every this many steps (100 Hz at 1 kHz: '
           'for sim-time tools; the lockstep handshake uses the stamps, not /clock)', minimum=1,
           maximum=1_000_000, read_only=False),
@@ -149,6 +155,10 @@ class PlantNode(Node):
         self.create_subscription(JointStateMsg, JOINT_STATES_REFERENCE, self._on_reference,
                                  STREAM_QOS)
         self.create_service(Trigger, '~/start', self._on_start)
+        self.recorded = 0
+        """Steps the recorder holds of every per-step topic (/recorder/progress)."""
+        if p['recorder_window']:
+            self.create_subscription(UInt64, RECORDER_PROGRESS, self._on_progress, LATEST_QOS)
         self._hold = self.stage.plant.hold_command()
         self.ticker: Timer | None = None
         """Real time: the wall-clock timer, made once step 0 is integrated."""
@@ -272,6 +282,15 @@ class PlantNode(Node):
         substitute.header = message.header
         return substitute
 
+    def _on_progress(self, message: UInt64) -> None:
+        self.recorded = int(message.data)
+        self._try_lockstep()
+
+    def _recorder_behind(self) -> bool:
+        """Lockstep with a recorder window: the recorder is more than the window behind."""
+        window = int(self.table['recorder_window'])
+        return self.lockstep and window > 0 and self.k - self.recorded > window
+
     def _try_lockstep(self) -> None:
         """Integrate the present step if it is a lockstep one (every step in lockstep, step 0 in
         real time) and its command and reference are in; step 0 in real time starts the clock."""
@@ -279,7 +298,8 @@ class PlantNode(Node):
             return
         command = self.command
         step = None if command is None else int(command.step)
-        if not self.lockstep_wait.ready(self.k, step, self.reference_ns):
+        if not self.lockstep_wait.ready(self.k, step, self.reference_ns) or (
+                self._recorder_behind()):
             return
         if not self.lockstep:
             assert command is not None
@@ -355,6 +375,13 @@ class PlantNode(Node):
         if not self.lockstep_wait.overdue(time.monotonic(), timeout):
             return
         t, _ = self._t(self.k)
+        if self.lockstep_wait.ready(self.k, None if self.command is None else
+                                    int(self.command.step), self.reference_ns):
+            self._fault(f'the recorder holds only {self.recorded} steps at step {self.k} (t = '
+                        f'{t:.3f} s), more than recorder_window = '
+                        f'{self.table["recorder_window"]} behind, for {timeout:g} s: is the '
+                        f'bringup (or its recorder) stopped?', rejected_input='')
+            return
         if self.command is None or self.command.step != self.k:
             missing = HIP_COMMAND
             commanders = self.count_publishers(HIP_COMMAND)
