@@ -453,3 +453,93 @@ def test_balancer_cmds_setpoint_is_in_the_bag(tmp_path: Path) -> None:
                 topics=['/balance_setpoint'])]
     assert targets[-1] == pytest.approx(math.radians(-20.0))
     assert len(targets) == 2  # the scenario's and balancer-cmd's, each once
+
+
+NODE_MODULES = {'plant': ('balancer_plant.ros.plant_node', 'PARAMS'),
+                'sensors': ('balancer_control.ros.sensor_node', 'PARAMS'),
+                'reference': ('balancer_bringup_scripts.ros.reference_node', 'PARAMS'),
+                'link': ('balancer_plant.ros.link_node', 'PARAMS')}
+
+
+@pytest.mark.parametrize('name', [*NODE_MODULES, 'controller'])
+def test_every_nodes_help_lists_its_parameters_with_units_and_defaults(name: str) -> None:
+    if name == 'controller':
+        module = 'balancer_control.ros.controller_node'
+        from balancer_control.ros.controller_node import node_params  # noqa: PLC0415
+        params = node_params('angular_momentum')
+    else:
+        module, table = NODE_MODULES[name]
+        params = getattr(__import__(module, fromlist=[table]), table)
+    result = subprocess.run([sys.executable, '-P', '-m', module, '--help'], capture_output=True,
+                            text=True, timeout=60, check=False)
+    assert result.returncode == 0, result.stderr
+    for param in params:
+        assert f'{param.name} (default {param.default!r}): ' in result.stdout, param.name
+    if name == 'plant':
+        assert ' control_period (default 0.001): control period Ts = the plant step (s) [> 0; ' \
+               '<= 0.1]' in result.stdout
+        assert ' *command_timeout (default 5.0)' in result.stdout  # run-time tunable
+
+
+def test_nodes_run_by_hand_start_and_stop_quietly_on_ctrl_c_and_sigterm(
+        tmp_path: Path, nodes: Callable[..., Any]) -> None:
+    """The four nodes as ros2 run starts them (one params file), the plant started through
+    ~/start; Ctrl-C (SIGINT) to two of them and SIGTERM to the others: every one exits 0 with
+    no FATAL line and no traceback."""
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.node import Node  # noqa: PLC0415
+    from std_srvs.srv import Trigger  # noqa: PLC0415
+
+    from balancer_msgs.msg import PlantStatus  # noqa: PLC0415
+    from balancer_plant.ros.qos import STREAM_QOS  # noqa: PLC0415
+
+    params = tmp_path / 'params.yaml'
+    params.write_text(params_yaml(graph_params(load_scenario('straighten'), run_forever=True)),
+                      encoding='utf-8')
+    modules = {name: module for name, (module, _) in NODE_MODULES.items() if name != 'link'}
+    modules['controller'] = 'balancer_control.ros.controller_node'
+    processes = {name: subprocess.Popen(
+        [sys.executable, '-P', '-m', module, '--ros-args', '--params-file', str(params), '-r',
+         f'__node:={name}'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for name, module in modules.items()}
+    probe = nodes(Node, node_name='by_hand')
+    statuses: list[Any] = []
+    probe.create_subscription(PlantStatus, '/plant_status', statuses.append, STREAM_QOS)
+    executor = SingleThreadedExecutor(context=probe.context)
+    executor.add_node(probe)
+
+    def spin_until(condition: Callable[[], bool], what: str) -> None:
+        deadline = time.monotonic() + 60.0
+        while not condition():
+            if time.monotonic() > deadline:
+                pytest.fail(f'no {what} within 60 s')
+            executor.spin_once(timeout_sec=0.05)
+    try:
+        def trigger(service: str) -> Any:
+            client = probe.create_client(Trigger, service)
+            spin_until(client.service_is_ready, service)
+            future = client.call_async(Trigger.Request())
+            spin_until(future.done, f'an answer from {service}')
+            return future.result()
+        # as docs/ros_graph.md says: the controller holds a reference before the plant starts
+        spin_until(lambda: trigger('/controller/reference_status').success, 'a reference')
+        client = probe.create_client(Trigger, '/plant/start')
+        spin_until(client.service_is_ready, 'plant ~/start')
+        future = client.call_async(Trigger.Request())
+        spin_until(future.done, 'an answer from ~/start')
+        assert future.result().success, future.result().message
+        spin_until(lambda: len(statuses) >= 200 or any(s.fault for s in statuses), '200 steps')
+        assert not any(s.fault for s in statuses), statuses[-1].fault
+        for index, (name, process) in enumerate(processes.items()):
+            process.send_signal(signal.SIGINT if index % 2 == 0 else signal.SIGTERM)
+        outputs = {name: process.communicate(timeout=30) for name, process in processes.items()}
+    finally:
+        executor.shutdown()
+        for process in processes.values():
+            if process.poll() is None:
+                process.kill()
+    for name, process in processes.items():
+        stdout, stderr = outputs[name]
+        assert process.returncode == 0, (name, stderr)
+        assert 'FATAL' not in stderr + stdout, (name, stderr)
+        assert 'Traceback' not in stderr, (name, stderr)

@@ -70,6 +70,7 @@ from balancer_bringup_scripts.trace import Trace
 from balancer_control.reference_schedule import Setpoint
 from balancer_plant.errors import BalancerError
 from balancer_plant.ros.link_node import LINK_INPUT
+from balancer_plant.ros.spin import STOP_SIGNALS
 from balancer_plant.topics import (
     CONTROLLER_STATE,
     DIAGNOSTICS,
@@ -171,8 +172,6 @@ class Children:
                     process.wait(max(deadline - time.monotonic(), 0.01))
 
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-"""Signals that end a run cleanly (children stopped, bag closed, metrics printed)."""
 
 class Graph:
     """One run of the graph: the rclpy context, the executor thread, the nodes, the recorder."""

@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the reference node until shut down."""
     def build(_: argparse.Namespace) -> Node:
         return ReferenceNode()
-    return run_node(build, 'The 2D balancer reference player.', argv)
+    return run_node(build, 'The 2D balancer reference player.', argv, params=PARAMS)
 
 
 if __name__ == '__main__':

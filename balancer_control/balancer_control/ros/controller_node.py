@@ -255,7 +255,7 @@ def main(argv: list[str] | None = None, default_controller: str = 'angular_momen
     def build(_: argparse.Namespace) -> Node:
         return ControllerNode(default_controller=default_controller)
     return run_node(build, f'The 2D balancer controller node (default law '
-                    f'{default_controller}).', argv)
+                    f'{default_controller}).', argv, params=node_params(default_controller))
 
 
 def _preset(name: str) -> Callable[[], int]:

@@ -122,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the sensor node until shut down."""
     def build(_: argparse.Namespace) -> Node:
         return SensorNode()
-    return run_node(build, 'The 2D balancer sensor node (encoders, observers).', argv)
+    return run_node(build, 'The 2D balancer sensor node (encoders, observers).', argv,
+                    params=PARAMS)
 
 
 if __name__ == '__main__':

@@ -95,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the link relay node until shut down."""
     def build(_: argparse.Namespace) -> Node:
         return LinkNode()
-    return run_node(build, 'The 2D balancer link relay (delay and loss on /hip_command).', argv)
+    return run_node(build, 'The 2D balancer link relay (delay and loss on /hip_command).', argv,
+                    params=PARAMS)
 
 
 if __name__ == '__main__':

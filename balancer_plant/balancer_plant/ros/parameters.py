@@ -48,6 +48,18 @@ def descriptor(param: Param) -> ParameterDescriptor:
     return result
 
 
+def parameter_help(params: Sequence[Param]) -> str:
+    """A node's ``--help`` epilog: every parameter with its default, unit, range, and whether it
+    can be set at run time (the descriptor's text, from the same Param table)."""
+    lines = ['parameters (--ros-args -p NAME:=VALUE or --params-file FILE; '
+             '* = settable at run time):']
+    for param in params:
+        tunable = '*' if not param.read_only else ' '
+        lines.append(f' {tunable}{param.name} (default {param.default!r}): '
+                     f'{descriptor(param).description}')
+    return '\n'.join(lines)
+
+
 Check = Callable[[dict[str, Value]], str]
 """A whole-node check of the values after a change: '' if fine, else the reason."""
 
@@ -112,11 +124,6 @@ class ParameterTable:
 
     def __getitem__(self, name: str) -> Any:
         return self.values[name]
-
-    def help_text(self) -> str:
-        """Every parameter with unit, range and default, for a node's ``--help``."""
-        return '\n'.join(f'  {param.name} = {param.default!r}: {descriptor(param).description}'
-                          for param in self.params.values())
 
     def problem(self, parameter: Parameter) -> str:
         """Why this one value is refused ('' if fine): unknown, read-only, type, range, choice."""

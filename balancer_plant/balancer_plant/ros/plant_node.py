@@ -467,7 +467,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the plant node until shut down."""
     def build(_: argparse.Namespace) -> Node:
         return PlantNode()
-    return run_node(build, 'The 2D balancer plant node.', argv)
+    return run_node(build, 'The 2D balancer plant node.', argv, params=PARAMS)
 
 
 if __name__ == '__main__':

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Callable, Sequence
 
@@ -13,18 +14,29 @@ from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.experimental import EventsExecutor  # type: ignore[attr-defined]
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from balancer_plant.errors import BalancerError
+from balancer_plant.parameters import Param
+from balancer_plant.ros.parameters import parameter_help
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""Signals that stop a node cleanly (exit 0), and the bringup (children stopped, bag closed,
+metrics printed)."""
 
 
 def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
              argv: Sequence[str] | None = None,
-             add_arguments: Callable[[argparse.ArgumentParser], None] | None = None) -> int:
-    """The node main(): init rclpy, build the node, spin; errors -> `error: ...`, exit 2."""
+             add_arguments: Callable[[argparse.ArgumentParser], None] | None = None,
+             params: Sequence[Param] = ()) -> int:
+    """The node main(): init rclpy, build the node, spin; errors -> `error: ...`, exit 2.
+    ``--help`` lists ``params`` (the node's Param table)."""
     args = list(sys.argv if argv is None else argv)
-    parser = argparse.ArgumentParser(description=description)
+    parser = argparse.ArgumentParser(description=description,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     epilog=parameter_help(params) if params else None)
     if add_arguments is not None:
         add_arguments(parser)
     try:
@@ -33,7 +45,13 @@ def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
         print(f'error: bad --ros-args: {error}', file=sys.stderr)
         return 2
     options = parser.parse_args(ros_free[1:])
-    rclpy.init(args=args)
+    # Ctrl-C and SIGTERM set a flag; the spin loop ends, then the executor, the node and rclpy
+    # are shut down in that order. rclpy's own handler shut the context down under a running
+    # callback, whose next publish then failed with a FATAL "publisher's context is invalid".
+    stopping: list[int] = []
+    for stop_signal in STOP_SIGNALS:
+        signal.signal(stop_signal, lambda number, _frame: stopping.append(number))
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = factory(options)
     except (BalancerError, rclpy.exceptions.InvalidParameterValueException,
@@ -44,7 +62,7 @@ def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
     executor = EventsExecutor()
     executor.add_node(node)
     try:
-        spin(executor, node.context)
+        spin(executor, node.context, lambda: bool(stopping))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -54,12 +72,13 @@ def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
     return 0
 
 
-def spin(executor: Executor, context: Context) -> None:
-    """Spin until the context shuts down (SIGINT does that).
+def spin(executor: Executor, context: Context,
+         stopped: Callable[[], bool] = lambda: False) -> None:
+    """Spin until the context shuts down or ``stopped()`` (a stop signal arrived).
 
     In bounded slices: this EventsExecutor's spin() and unbounded waits busy-loop without
     dispatching anything (rclpy 7.1.6 wheels).
     """
     never: Future = Future()
-    while context.ok():
+    while context.ok() and not stopped():
         executor.spin_until_future_complete(never, timeout_sec=0.5)
