@@ -530,7 +530,7 @@ def test_nodes_run_by_hand_start_and_stop_quietly_on_ctrl_c_and_sigterm(
         assert future.result().success, future.result().message
         spin_until(lambda: len(statuses) >= 200 or any(s.fault for s in statuses), '200 steps')
         assert not any(s.fault for s in statuses), statuses[-1].fault
-        for index, (name, process) in enumerate(processes.items()):
+        for index, process in enumerate(processes.values()):
             process.send_signal(signal.SIGINT if index % 2 == 0 else signal.SIGTERM)
         outputs = {name: process.communicate(timeout=30) for name, process in processes.items()}
     finally:
