@@ -48,6 +48,15 @@ class Param:
             return f'{self.name} = {value!r} is not one of: {", ".join(self.choices)}'
         return ''
 
+    def bounds(self) -> list[str]:
+        """The numeric range as text: ['> 0', '<= 0.1'] ([] if unbounded)."""
+        limits = []
+        if math.isfinite(self.minimum):
+            limits.append(f'{">" if self.exclusive_minimum else ">="} {self.minimum:g}')
+        if math.isfinite(self.maximum):
+            limits.append(f'<= {self.maximum:g}')
+        return limits
+
     def coerce(self, value: Any) -> Value:
         """``value`` as this parameter's type: an integer where a double is expected (``pole:
         4`` in a params file, ``ros2 param set ... 4``) is that double; any other type mismatch
@@ -69,3 +78,27 @@ class Param:
         if reason:
             raise ParameterError(f'{owner}: parameter {reason}')
         return float(value)
+
+
+PIPE = '\\|'
+"""A | inside a Markdown table cell."""
+
+
+def markdown_table(params: list[Param]) -> str:
+    """The parameters as a Markdown table (name, default, unit, range, run time, meaning): the
+    parameter tables of docs/ros_graph.md are generated from the nodes' Param tables."""
+    rows = ['| parameter | default | unit | range | run time | meaning |',
+            '|---|---|---|---|---|---|']
+    for param in params:
+        limits = []
+        if param.choices:
+            limits.append(f' {PIPE} '.join(param.choices))
+        limits += param.bounds()
+        default = (str(param.default).lower() if isinstance(param.default, bool)
+                   else f'{param.default:g}' if isinstance(param.default, float)
+                   else str(param.default) or "''")
+        tunable = '' if param.read_only else 'yes'
+        meaning = param.description.replace('|', PIPE)
+        rows.append(f'| `{param.name}` | {default} | {param.unit} | {", ".join(limits)} | '
+                    f'{tunable} | {meaning} |')
+    return '\n'.join(rows)

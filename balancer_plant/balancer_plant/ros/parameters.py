@@ -31,10 +31,7 @@ def descriptor(param: Param) -> ParameterDescriptor:
     limits = []
     if param.choices:
         limits.append(f'one of: {", ".join(param.choices)}')
-    if math.isfinite(param.minimum):
-        limits.append(f'{">" if param.exclusive_minimum else ">="} {param.minimum:g}')
-    if math.isfinite(param.maximum):
-        limits.append(f'<= {param.maximum:g}')
+    limits += param.bounds()
     text = f'{param.description}{unit}' + (f' [{"; ".join(limits)}]' if limits else '')
     result = ParameterDescriptor(name=param.name, type=_TYPES[type(param.default)],
                                  description=text, read_only=param.read_only)
