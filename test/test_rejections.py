@@ -379,9 +379,12 @@ def test_a_reference_refused_when_due_keeps_the_previous_target_and_the_commands
     assert result.successful, result.reason  # no reference is active yet: nothing refuses it
     commands = probe.listen('/hip_command', HipCommand)
     references = probe.listen('/joint_states/reference', JointStateMsg)
-    for t in (0.0, 1.0, 1.001, 1.002):
+    for t in (0.0, 1.0, 1.001, 1.002):  # one at a time, as the loop sends them (keep-last 1)
+        answered = len(commands)
         probe.publish('/joint_states/estimated', estimate(t))
-    probe.wait_for(lambda: len(commands) == 4, 'a command for every estimate')
+        probe.wait_for(lambda: len(commands) > answered,  # noqa: B023 (waited for right here)
+                       'a command for every estimate')
+    assert len(commands) == 4
     first, second = probe.rejections('controller/reference', 2)
     assert first.message.startswith('t = 1.000 s: ')
     assert 'both links pointing upward' in first.message
