@@ -26,11 +26,12 @@ from balancer_bringup_scripts.bag import read_trace_bag
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import PLANT, graph_params, params_yaml
 from balancer_bringup_scripts.metrics import compute_metrics
-from balancer_bringup_scripts.ros.bringup import Graph, describe, run_graph
+from balancer_bringup_scripts.ros.bringup import RECORDER_WINDOW, Graph, describe, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import SERIES, Trace
 from balancer_control.ros.controller_node import ControllerNode
+from balancer_control.stage_specs import control_params
 from balancer_plant.noise import MeasurementNoise, TorqueNoise
 from balancer_plant.ros.plant_node import PlantNode
 
@@ -390,3 +391,213 @@ def test_no_bag_runs_the_graph_and_records_nothing(
     assert fell.returncode == 1, fell.stderr
     assert f'FELL at t = {offline.fall_time:.3f} s' in fell.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ['fall.yaml']
+
+
+@pytest.mark.parametrize('layout', [pytest.param(['--single-process'], id='one-process'),
+                                    pytest.param([], id='processes')])
+def test_a_params_file_of_the_wrong_type_is_bad_input_and_an_integer_a_double(
+        run_bringup: Callable[..., subprocess.CompletedProcess[str]], tmp_path: Path,
+        layout: list[str]) -> None:
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('controller:\n  ros__parameters:\n    angular_momentum:\n      pole: fast\n',
+                   encoding='utf-8')
+    refused = run_bringup('straighten', '--duration', '0.05', '--no-bag', '--params', str(bad),
+                          *layout, cwd=tmp_path)
+    assert refused.returncode == 2, refused.stderr
+    assert 'angular_momentum.pole (1/s) must be a double' in refused.stderr
+    assert 'Traceback' not in refused.stderr
+    if layout:  # one run is enough for the accepted integer
+        good = tmp_path / 'good.yaml'
+        good.write_text('controller:\n  ros__parameters:\n    angular_momentum:\n      pole: 4\n',
+                        encoding='utf-8')
+        run = run_bringup('straighten', '--duration', '0.05', '--no-bag', '--params', str(good),
+                          *layout, cwd=tmp_path)
+        assert run.returncode == 0, run.stderr
+        assert 'Traceback' not in run.stderr
+
+
+def test_a_stalled_recorder_holds_the_lockstep_plant_and_the_bag_is_complete(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The recorder stops reporting its progress (as a stalled one does): the plant runs at most
+    recorder_window steps ahead of what the recorder last reported, then waits; once the
+    recorder reports again, the run ends with every per-step message of every step in the bag."""
+    scenario = short('straighten', 2.0)
+    graph = graph_in_process(tmp_path, scenario)
+    plant = node_of(graph, PlantNode)
+    recorder = graph.recorder
+    try:
+        graph.start()
+        graph.wait_for(lambda: recorder.counts['/plant_status'] >= 200, 60, 'step 200')
+        monkeypatch.setattr(recorder, 'publish_progress', lambda: None)
+        window = int(plant.table['recorder_window'])
+        assert window == RECORDER_WINDOW
+        limit = plant.recorded + window + 1  # the first step it may not integrate
+        graph.wait_for(lambda: plant.k >= limit, 60, 'the window to fill')
+        deadline = time.monotonic() + 1.0
+        graph.wait_for(lambda: time.monotonic() > deadline, 5, 'a second of stall')
+        assert plant.k == limit  # held there: not one step further
+        monkeypatch.undo()
+        recorder.publish_progress()
+        assert graph.run(None) == ''
+        gaps = graph.drain()
+    finally:
+        graph.close(describe(scenario, recorder, 'angular_momentum'))
+    assert gaps == {}
+    assert len(read_trace_bag(tmp_path / 'bag')) == 2001
+
+
+def test_a_sigstopped_recorder_process_loses_nothing(tmp_path: Path) -> None:
+    """Separate processes, open-ended (--duration 0): the bringup process (where the recorder
+    lives) is stopped for 1 s and continued; after Ctrl-C the bag holds every step of every
+    per-step topic and the bringup reports no gap."""
+    bag = tmp_path / 'bag'
+    bringup, _ = open_ended_bringup(bag)
+    try:
+        bringup.send_signal(signal.SIGSTOP)
+        time.sleep(1.0)  # the stall itself (the issue's scenario), not a wait for a result
+        bringup.send_signal(signal.SIGCONT)
+        size = recorded_bytes(bag)
+        deadline = time.monotonic() + 60.0
+        while recorded_bytes(bag) < size + 2**20 and time.monotonic() < deadline:
+            time.sleep(0.05)  # recording again after the stall
+        bringup.send_signal(signal.SIGINT)
+        output, _ = bringup.communicate(timeout=120)
+    finally:
+        if bringup.poll() is None:
+            bringup.kill()
+    assert bringup.returncode == 0, output
+    assert 'the bag lacks' not in output
+    (mcap_file,) = bag.glob('*.mcap')
+    with mcap_file.open('rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        steps: dict[str, list[int]] = {}
+        for _, channel, _, message in reader.iter_decoded_messages(
+                topics=['/hip_command', '/controller_state', '/plant_status']):
+            steps.setdefault(channel.topic, []).append(int(message.step))
+    integrated = len(steps['/plant_status'])
+    assert integrated > 1000
+    for topic in ('/hip_command', '/controller_state', '/plant_status'):
+        assert steps[topic][:integrated] == list(range(integrated)), topic
+    assert len(read_trace_bag(bag)) == integrated
+
+
+def test_balancer_cmds_setpoint_is_in_the_bag(tmp_path: Path) -> None:
+    """An open-ended run in this process, a setpoint from balancer-cmd: applied and recorded."""
+    scenario = load_scenario('straighten')
+    params = graph_params(scenario, run_forever=True)
+    graph = Graph(scenario, params, tmp_path / 'bag', single_process=True, work=tmp_path)
+    try:
+        graph.start_nodes()
+        graph.connect()
+        graph.start()
+        graph.wait_for(lambda: graph.recorder.counts['/plant_status'] >= 100, 60, 'step 100')
+        cmd = subprocess.Popen([sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.cli_cmd',
+                                'setpoint', '-20deg'], stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+        graph.wait_for(lambda: cmd.poll() is not None, 60, 'balancer-cmd to finish')
+        output = cmd.communicate()[0]
+        assert cmd.returncode == 0, output
+        assert 'accepted by the controller' in output
+        graph.wait_for(lambda: graph.recorder.counts['/balance_setpoint'] >= 2, 5,
+                       'the recorder to hold both setpoints')
+        graph.interrupted = True  # as Ctrl-C: the run stops where it is
+        graph.run(None)
+        graph.drain()
+    finally:
+        graph.close(describe(scenario, graph.recorder, 'angular_momentum'))
+    (mcap_file,) = (tmp_path / 'bag').glob('*.mcap')
+    with mcap_file.open('rb') as stream:
+        targets = [m.q2 for _, _, _, m in make_reader(
+            stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=['/balance_setpoint'])]
+    assert targets[-1] == pytest.approx(math.radians(-20.0))
+    assert len(targets) == 2  # the scenario's and balancer-cmd's, each once
+
+
+NODE_MODULES = {'plant': ('balancer_plant.ros.plant_node', 'PARAMS'),
+                'sensors': ('balancer_control.ros.sensor_node', 'PARAMS'),
+                'reference': ('balancer_bringup_scripts.ros.reference_node', 'PARAMS'),
+                'link': ('balancer_plant.ros.link_node', 'PARAMS')}
+
+
+@pytest.mark.parametrize('name', [*NODE_MODULES, 'controller'])
+def test_every_nodes_help_lists_its_parameters_with_units_and_defaults(name: str) -> None:
+    if name == 'controller':
+        module = 'balancer_control.ros.controller_node'
+        params = control_params('angular_momentum')
+    else:
+        module, table = NODE_MODULES[name]
+        params = getattr(__import__(module, fromlist=[table]), table)
+    result = subprocess.run([sys.executable, '-P', '-m', module, '--help'], capture_output=True,
+                            text=True, timeout=60, check=False)
+    assert result.returncode == 0, result.stderr
+    for param in params:
+        assert f'{param.name} (default {param.default!r}): ' in result.stdout, param.name
+    if name == 'plant':
+        assert ' control_period (default 0.001): control period Ts = the plant step (s) [> 0; ' \
+               '<= 0.1]' in result.stdout
+        assert ' *command_timeout (default 5.0)' in result.stdout  # run-time tunable
+
+
+def test_nodes_run_by_hand_start_and_stop_quietly_on_ctrl_c_and_sigterm(
+        tmp_path: Path, nodes: Callable[..., Any]) -> None:
+    """The four nodes as ros2 run starts them (one params file), the plant started through
+    ~/start; Ctrl-C (SIGINT) to two of them and SIGTERM to the others: every one exits 0 with
+    no FATAL line and no traceback."""
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.node import Node  # noqa: PLC0415
+    from std_srvs.srv import Trigger  # noqa: PLC0415
+
+    from balancer_msgs.msg import PlantStatus  # noqa: PLC0415
+    from balancer_plant.ros.qos import STREAM_QOS  # noqa: PLC0415
+
+    params = tmp_path / 'params.yaml'
+    params.write_text(params_yaml(graph_params(load_scenario('straighten'), run_forever=True)),
+                      encoding='utf-8')
+    modules = {name: module for name, (module, _) in NODE_MODULES.items() if name != 'link'}
+    modules['controller'] = 'balancer_control.ros.controller_node'
+    processes = {name: subprocess.Popen(
+        [sys.executable, '-P', '-m', module, '--ros-args', '--params-file', str(params), '-r',
+         f'__node:={name}'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for name, module in modules.items()}
+    probe = nodes(Node, node_name='by_hand')
+    statuses: list[Any] = []
+    probe.create_subscription(PlantStatus, '/plant_status', statuses.append, STREAM_QOS)
+    executor = SingleThreadedExecutor(context=probe.context)
+    executor.add_node(probe)
+
+    def spin_until(condition: Callable[[], bool], what: str) -> None:
+        deadline = time.monotonic() + 60.0
+        while not condition():
+            if time.monotonic() > deadline:
+                pytest.fail(f'no {what} within 60 s')
+            executor.spin_once(timeout_sec=0.05)
+    try:
+        def trigger(service: str) -> Any:
+            client = probe.create_client(Trigger, service)
+            spin_until(client.service_is_ready, service)
+            future = client.call_async(Trigger.Request())
+            spin_until(future.done, f'an answer from {service}')
+            return future.result()
+        # as docs/ros_graph.md says: the controller holds a reference before the plant starts
+        spin_until(lambda: trigger('/controller/reference_status').success, 'a reference')
+        client = probe.create_client(Trigger, '/plant/start')
+        spin_until(client.service_is_ready, 'plant ~/start')
+        future = client.call_async(Trigger.Request())
+        spin_until(future.done, 'an answer from ~/start')
+        assert future.result().success, future.result().message
+        spin_until(lambda: len(statuses) >= 200 or any(s.fault for s in statuses), '200 steps')
+        assert not any(s.fault for s in statuses), statuses[-1].fault
+        for index, process in enumerate(processes.values()):
+            process.send_signal(signal.SIGINT if index % 2 == 0 else signal.SIGTERM)
+        outputs = {name: process.communicate(timeout=30) for name, process in processes.items()}
+    finally:
+        executor.shutdown()
+        for process in processes.values():
+            if process.poll() is None:
+                process.kill()
+    for name, process in processes.items():
+        stdout, stderr = outputs[name]
+        assert process.returncode == 0, (name, stderr)
+        assert 'FATAL' not in stderr + stdout, (name, stderr)
+        assert 'Traceback' not in stderr, (name, stderr)

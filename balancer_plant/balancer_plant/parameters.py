@@ -16,6 +16,8 @@ from balancer_plant.errors import ParameterError
 
 Value = bool | int | float | str
 """A parameter value."""
+KINDS = {bool: 'true or false', int: 'an integer', float: 'a double (a number)', str: 'a string'}
+"""What a parameter of each default's type takes, for the refusal of a value of another type."""
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,27 @@ class Param:
             return f'{self.name} = {value!r} is not one of: {", ".join(self.choices)}'
         return ''
 
+    def bounds(self) -> list[str]:
+        """The numeric range as text: ['> 0', '<= 0.1'] ([] if unbounded)."""
+        limits = []
+        if math.isfinite(self.minimum):
+            limits.append(f'{">" if self.exclusive_minimum else ">="} {self.minimum:g}')
+        if math.isfinite(self.maximum):
+            limits.append(f'<= {self.maximum:g}')
+        return limits
+
+    def coerce(self, value: Any) -> Value:
+        """``value`` as this parameter's type: an integer where a double is expected (``pole:
+        4`` in a params file, ``ros2 param set ... 4``) is that double; any other type mismatch
+        is a ParameterError naming the parameter and what it takes."""
+        kind = type(self.default)
+        if type(value) is kind:
+            return value  # type: ignore[no-any-return]
+        if kind is float and type(value) is int:
+            return float(value)
+        unit = f' ({self.unit})' if self.unit else ''
+        raise ParameterError(f'{self.name}{unit} must be {KINDS[kind]}, got {value!r}')
+
     def check(self, value: Any, *, owner: str) -> float:
         """``value`` as a float if it is a number this parameter takes, else ParameterError."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -67,3 +90,27 @@ class Param:
         if reason:
             raise ParameterError(f'{owner}: parameter {reason}')
         return float(value)
+
+
+PIPE = '\\|'
+"""A | inside a Markdown table cell."""
+
+
+def markdown_table(params: list[Param]) -> str:
+    """The parameters as a Markdown table (name, default, unit, range, run time, meaning): the
+    parameter tables of docs/ros_graph.md are generated from the nodes' Param tables."""
+    rows = ['| parameter | default | unit | range | run time | meaning |',
+            '|---|---|---|---|---|---|']
+    for param in params:
+        limits = []
+        if param.choices:
+            limits.append(f' {PIPE} '.join(param.choices))
+        limits += param.bounds()
+        default = (str(param.default).lower() if isinstance(param.default, bool)
+                   else f'{param.default:g}' if isinstance(param.default, float)
+                   else str(param.default) or "''")
+        tunable = '' if param.read_only else 'yes'
+        meaning = param.description.replace('|', PIPE)
+        rows.append(f'| `{param.name}` | {default} | {param.unit} | {", ".join(limits)} | '
+                    f'{tunable} | {meaning} |')
+    return '\n'.join(rows)

@@ -39,8 +39,8 @@ from balancer_plant.model import JointState
 from balancer_plant.parameters import Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
 from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
-from balancer_plant.ros.parameters import ParameterTable
-from balancer_plant.ros.qos import SCHEDULE_QOS, STREAM_QOS
+from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
+from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS, subscribe_schedule
 from balancer_plant.ros.spin import run_node
 from balancer_plant.timebase import seconds_to_ns
 from balancer_plant.topics import (
@@ -59,7 +59,7 @@ class ControllerNode(Node):
 
     def __init__(self, name: str = 'controller', default_controller: str = 'angular_momentum',
                  **kwargs: object) -> None:
-        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        super().__init__(name, **NODE_OPTIONS, **kwargs)  # type: ignore[arg-type]
         self.schedule = ReferenceSchedule()
         self.reference: Reference | None = None
         self.now = 0.0
@@ -83,13 +83,11 @@ class ControllerNode(Node):
         self.reference_pub = self.create_publisher(JointStateMsg, JOINT_STATES_REFERENCE,
                                                    STREAM_QOS)
         self.create_subscription(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
-                                 STREAM_QOS)
+                                 LATEST_QOS)
         self.publishers_watch = PublisherWatch(self, self.rejections,
                                                {JOINT_STATES_ESTIMATED: 'estimate'})
-        self.create_subscription(BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint,
-                                 SCHEDULE_QOS)
-        self.create_subscription(JointTrajectory, HIP_TRAJECTORY, self._on_trajectory,
-                                 SCHEDULE_QOS)
+        subscribe_schedule(self, BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint)
+        subscribe_schedule(self, JointTrajectory, HIP_TRAJECTORY, self._on_trajectory)
         self.create_service(Trigger, '~/reference_status', self._on_status)
 
     # --- parameters -----------------------------------------------------------------------
@@ -229,7 +227,7 @@ def main(argv: list[str] | None = None, default_controller: str = 'angular_momen
     def build(_: argparse.Namespace) -> Node:
         return ControllerNode(default_controller=default_controller)
     return run_node(build, f'The 2D balancer controller node (default law '
-                    f'{default_controller}).', argv)
+                    f'{default_controller}).', argv, params=control_params(default_controller))
 
 
 def _preset(name: str) -> Callable[[], int]:

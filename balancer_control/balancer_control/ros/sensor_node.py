@@ -21,8 +21,8 @@ from balancer_plant.errors import BalancerError
 from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state
 from balancer_plant.ros.diagnostics import Rejections
-from balancer_plant.ros.parameters import ParameterTable
-from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
+from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS
 from balancer_plant.ros.spin import run_node
 from balancer_plant.topics import (
     JOINT_NAMES,
@@ -43,7 +43,7 @@ class SensorNode(Node):
     """Owns a SensorStage: one measured and one estimated JointState per true one."""
 
     def __init__(self, name: str = 'sensors', **kwargs: object) -> None:
-        super().__init__(name, **kwargs)  # type: ignore[arg-type]
+        super().__init__(name, **NODE_OPTIONS, **kwargs)  # type: ignore[arg-type]
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
         self.stage = SensorSpec.from_values(self.table.values).build()
@@ -52,7 +52,7 @@ class SensorNode(Node):
                              if self.table['publish_measured'] else None)
         self.estimated_pub = self.create_publisher(JointStateMsg, JOINT_STATES_ESTIMATED,
                                                    STREAM_QOS)
-        self.create_subscription(JointStateMsg, JOINT_STATES, self._on_state, STREAM_QOS)
+        self.create_subscription(JointStateMsg, JOINT_STATES, self._on_state, LATEST_QOS)
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:
@@ -83,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the sensor node until shut down."""
     def build(_: argparse.Namespace) -> Node:
         return SensorNode()
-    return run_node(build, 'The 2D balancer sensor node (encoders, observers).', argv)
+    return run_node(build, 'The 2D balancer sensor node (encoders, observers).', argv,
+                    params=PARAMS)
 
 
 if __name__ == '__main__':
