@@ -25,6 +25,7 @@ from balancer_bringup_scripts.fast_sim import ENGINES
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
 from balancer_bringup_scripts.plots import plot_overlay, plot_run
+from balancer_bringup_scripts.robustness import cli as robustness_cli
 from balancer_bringup_scripts.scenario import (
     Scenario,
     load_scenario,
@@ -300,6 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
     gains.add_argument('--robot', default='table1_simulator', metavar='SET',
                        help='parameter set: table1_simulator (default) or table1_controller')
     gains.set_defaults(handler=command_gains)
+    robustness_cli.add_parser(sub)
     return parser
 
 

@@ -151,12 +151,17 @@ def compute_metrics(trace: Trace) -> RunMetrics:
 
 def format_table(rows: list[tuple[str, RunMetrics]]) -> str:
     """A plain-text table: one column per run label, one row per metric with its unit."""
-    header = ['metric', *(label for label, _ in rows)]
-    lines = [header]
+    lines = []
     for key, label, unit, none_text in ROWS:
         cells = [f'{label} ({unit})' if unit else label]
         cells += [_format_value(getattr(metrics, key), none_text) for _, metrics in rows]
         lines.append(cells)
+    return text_table(['metric', *(label for label, _ in rows)], lines)
+
+
+def text_table(header: list[str], lines: list[list[str]]) -> str:
+    """A plain-text table: the first column left-aligned, the others right-aligned."""
+    lines = [header, *lines]
     widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
     text = [' | '.join(cell.ljust(w) if i == 0 else cell.rjust(w)
                        for i, (cell, w) in enumerate(zip(line, widths, strict=True))).rstrip()

@@ -6,6 +6,7 @@ scripts, tests and nodes alike. Angles are plotted in degrees, from the TRUE sta
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +87,43 @@ def plot_overlay(runs: list[tuple[str, Trace]], path: Path, title: str = '') -> 
     q2_axes.legend(loc='best', fontsize='small')
     _save(figure, path)
     return path
+
+
+SuccessGrid = tuple[str, Sequence[float], Sequence[float], Sequence[Sequence[float]]]
+"""One heatmap panel: title, the x levels, the y levels, success[x][y] (1, 0, nan: invalid)."""
+
+
+def plot_success_grids(panels: Sequence[SuccessGrid], path: Path, *, xlabel: str, ylabel: str,
+                       title: str) -> Path:
+    """Heatmaps of success over a grid of two axes, one panel each (the robustness benchmark's
+    basins of attraction, docs/robustness.md): green balanced, red not, grey no such robot."""
+    if not panels:
+        raise PlotError(f'{path}: no grid to plot')
+    path = _png_path(path)
+    columns = min(len(panels), 3)
+    rows = -(-len(panels) // columns)
+    figure = Figure(figsize=(4.2 * columns, 3.6 * rows + 0.4), dpi=DPI, layout='constrained')
+    figure.suptitle(title)
+    colormap = colormaps['RdYlGn'].with_extremes(bad='lightgrey')
+    for index, (name, xs, ys, success) in enumerate(panels):
+        axes = figure.add_subplot(rows, columns, index + 1)
+        values = np.ma.masked_invalid(np.asarray(success, dtype=float).T)
+        axes.pcolormesh(_cell_edges(xs), _cell_edges(ys), values, cmap=colormap, vmin=0.0,
+                        vmax=1.0, shading='flat')
+        axes.set_title(name, fontsize='medium')
+        axes.set_xlabel(xlabel)
+        axes.set_ylabel(ylabel)
+    _save(figure, path)
+    return path
+
+
+def _cell_edges(levels: Sequence[float]) -> npt.NDArray[np.float64]:
+    """Edges of the cells centred on ``levels`` (one level: a cell of width 1)."""
+    centres = np.asarray(levels, dtype=float)
+    if centres.size == 1:
+        return np.array([centres[0] - 0.5, centres[0] + 0.5])
+    middle = 0.5 * (centres[1:] + centres[:-1])
+    return np.concatenate(([2 * centres[0] - middle[0]], middle, [2 * centres[-1] - middle[-1]]))
 
 
 def _angle_panel(axes: Axes, trace: Trace) -> None:
