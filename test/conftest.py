@@ -21,15 +21,17 @@ def loopback_only() -> bool:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Skip the tests marked ``ros`` (they start rclpy) unless the network is loopback-only."""
+    """Skip the tests marked ``ros`` (they start rclpy) or ``dask`` (they start Dask servers on
+    127.0.0.1) unless the network is loopback-only."""
     del config
     if loopback_only():
         return
-    skip = pytest.mark.skip(reason='starts rclpy: run it through tools/loopback-run '
-                                   '(make test does)')
-    for item in items:
-        if 'ros' in item.keywords:
-            item.add_marker(skip)
+    for marker, what in (('ros', 'starts rclpy'), ('dask', 'starts Dask servers')):
+        skip = pytest.mark.skip(reason=f'{what}: run it through tools/loopback-run '
+                                       '(make test does)')
+        for item in items:
+            if marker in item.keywords:
+                item.add_marker(skip)
 
 
 @pytest.fixture
