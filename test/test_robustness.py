@@ -49,7 +49,8 @@ def test_bisection_finds_the_boundary_of_a_monotone_predicate() -> None:
     assert bracket.bad - bracket.good <= 0.01
     assert len(calls) <= math.ceil(math.log2(1.0 / 0.01))
     downward = bisect_boundary(lambda v: v >= -0.25, 0.0, -1.0, 0.001)
-    assert downward.bad < -0.25 <= downward.good and downward.good - downward.bad <= 0.001
+    assert downward.bad < -0.25 <= downward.good
+    assert downward.good - downward.bad <= 0.001
     periods = bisect_boundary(lambda v: v <= 42.5, 0.0, 100.0, 1.0, integer=True)
     assert (periods.good, periods.bad) == (42.0, 43.0)
 
@@ -58,18 +59,24 @@ def test_a_sweep_brackets_the_first_failure_walking_out_from_the_nominal() -> No
     outcomes = [(-0.4, False), (-0.2, True), (0.0, True), (0.2, True), (0.4, False)]
     high = sweep_side(outcomes, 0.0, True, 0.01)
     low = sweep_side(outcomes, 0.0, False, 0.01)
-    assert high.bracket == Bracket(0.2, 0.4, 0.01) and not high.censored
+    assert high.bracket == Bracket(0.2, 0.4, 0.01)
+    assert not high.censored
     assert low.bracket == Bracket(-0.2, -0.4, 0.01)
     edge = sweep_side([(0.0, True), (0.2, True), (0.4, None)], 0.0, True, 0.01)
-    assert edge.bracket is None and edge.boundary == 0.2 and edge.censored
+    assert edge.bracket is None
+    assert edge.boundary == 0.2
+    assert edge.censored
     assert sweep_side([(0.0, False), (0.2, True)], 0.0, True, 0.01).boundary is None
 
 
 def test_the_axes_make_the_variants_they_say() -> None:
     scenario = load_scenario('crouch')
     for axis in AXES.values():
-        assert axis.levels and axis.quick_levels and axis.resolution > 0, axis.name
-    assert len(AXES['model_m2'].levels) >= 11 and len(AXES['q1_offset'].levels) == 41
+        assert axis.levels, axis.name
+        assert axis.quick_levels, axis.name
+        assert axis.resolution > 0, axis.name
+    assert len(AXES['model_m2'].levels) >= 11
+    assert len(AXES['q1_offset'].levels) == 41
     heavier = AXES['model_m2'].apply(scenario, 0.2)
     assert heavier.robot.m2 == pytest.approx(1.2 * scenario.robot.m2)
     assert heavier.controller_model == scenario.controller_model  # the controller keeps its model
@@ -80,12 +87,14 @@ def test_the_axes_make_the_variants_they_say() -> None:
     assert coarse.imperfections.encoders is not None
     assert coarse.imperfections.encoders[0].counts_per_rev == 360
     assert AXES['target'].nominal(scenario) == pytest.approx(-90.0)
-    assert not AXES['pole'].applies_to('lqr') and AXES['pole'].applies_to('angular_momentum')
+    assert not AXES['pole'].applies_to('lqr')
+    assert AXES['pole'].applies_to('angular_momentum')
 
 
 def test_a_run_is_balanced_nominally_and_fails_with_a_large_bias() -> None:
     nominal = execute_run(RunDescription('straighten', 'angular_momentum', ()))
-    assert nominal['outcome'] == 'balanced' and nominal['fell'] is False
+    assert nominal['outcome'] == 'balanced'
+    assert nominal['fell'] is False
     assert abs(nominal['steady_state_error_q2_deg']) < BALANCE_BAND_DEG
     biased = execute_run(RunDescription('straighten', 'angular_momentum', (('bias_q1', 3.0),)))
     assert biased['outcome'] in ('off_target', 'fell')
@@ -93,7 +102,8 @@ def test_a_run_is_balanced_nominally_and_fails_with_a_large_bias() -> None:
     assert execute_run(no_robot)['outcome'] == 'invalid'
     loss = RunDescription('straighten', 'lqr', (('loss', 0.3),), seed=5)
     link = variant(loss).imperfections.link
-    assert link is not None and link.seed == 5  # seeded by the run, not by whoever runs it
+    assert link is not None
+    assert link.seed == 5  # seeded by the run, not by whoever runs it
 
 
 class InterruptAfter:
@@ -134,7 +144,8 @@ def test_an_interrupted_benchmark_resumes_from_the_finished_rows(tmp_path: Path)
     fresh = InterruptAfter(batches=None)
     again = Benchmark(config, fresh, RunCache(None), ProgressBar(False)).run()
     total = fresh.computed
-    assert benchmark.cached == finished and resumed.computed == total - finished
+    assert benchmark.cached == finished
+    assert resumed.computed == total - finished
     assert [r.as_dict() for r in results] == [r.as_dict() for r in again]
 
 
@@ -175,15 +186,18 @@ def test_quick_json_has_the_keys_and_sane_values(
     by = {(r['controller'], r['axis']): r for r in results}
     for entry in results:
         assert {'controller', 'axis', 'boundary', 'success_fraction', 'runs'} <= entry.keys()
-        assert 0.0 <= entry['success_fraction'] <= 1.0 and entry['runs'] > 0
+        assert 0.0 <= entry['success_fraction'] <= 1.0
+        assert entry['runs'] > 0
     assert set(by) == {(c, s) for c in controllers for s in STUDIES
                        if STUDIES[s].applies_to(c)}
     rows = rows_of(out)
     nominal = [r for r in rows if r['controller'] == 'angular_momentum' and not r['values']]
-    assert len(nominal) == 1 and nominal[0]['outcome'] == 'balanced'
+    assert len(nominal) == 1
+    assert nominal[0]['outcome'] == 'balanced'
     biased = [r for r in rows if r['controller'] == 'angular_momentum' and
               r['values'] == 'bias_q1=2']
-    assert len(biased) == 1 and biased[0]['outcome'] != 'balanced'
+    assert len(biased) == 1
+    assert biased[0]['outcome'] != 'balanced'
     delay = by['angular_momentum', 'delay']
     assert 20 <= delay['boundary'] < 80  # 20 periods balance and 80 do not, in the quick sweep
     bias = by['angular_momentum', 'bias_q1']
@@ -230,7 +244,8 @@ def test_a_real_dask_scheduler_and_two_workers_give_the_local_result(tmp_path: P
         for log in logs[1:]:
             processes.append(subprocess.Popen(
                 [str(BIN / 'dask'), 'worker', address, '--nthreads', '1', '--no-nanny',
-                 '--dashboard-address', '127.0.0.1:0', '--host', '127.0.0.1'], stdout=log, stderr=subprocess.STDOUT))
+                 '--dashboard-address', '127.0.0.1:0', '--host', '127.0.0.1'],
+                stdout=log, stderr=subprocess.STDOUT))
         from distributed import Client  # noqa: PLC0415 (only this test talks to a cluster)
 
         with Client(address, timeout='20s') as client:
