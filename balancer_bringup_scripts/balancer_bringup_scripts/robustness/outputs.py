@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+import itertools
 import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -37,34 +38,29 @@ def score_table(results: Sequence[StudyResult]) -> str:
 
 
 def boundary_table(results: Sequence[StudyResult]) -> str:
-    """Per controller: the tolerated range of each swept axis (low .. high, in its unit)."""
+    """Per controller and scenario: the tolerated range of each swept axis (low .. high, in its
+    unit; * where it is the edge of the range swept, — where the nominal run itself fails)."""
     controllers = list(dict.fromkeys(r.controller for r in results))
-    swept = [r for r in results if not r.study.grid]
-    studies = list(dict.fromkeys(r.study.name for r in swept))
-    cell = {(r.controller, r.study.name): r for r in swept}
+    cell = {(r.controller, r.study.name): r for r in results if not r.study.grid}
+    studies = list(dict.fromkeys(name for _, name in cell))
+    scenarios = list(dict.fromkeys(s.scenario for r in cell.values() for s in r.scenarios))
     lines = []
-    for study in studies:
+    for study, scenario in itertools.product(studies, scenarios):
         axis = AXES[study]
         texts = []
         for controller in controllers:
-            result = cell.get((controller, study))
-            if result is None:
+            found = [s for s in cell[controller, study].scenarios if s.scenario == scenario
+                     ] if (controller, study) in cell else []
+            if not found:
                 texts.append('n/a')
                 continue
-            high, low = (_number(value, 4) + ('*' if _censored(result, side) else '')
-                         for side, value in (('high', result.boundary),
-                                             ('low', result.boundary_low)))
+            item = found[0]
+            high, low = (_number(value, 4) + ('*' if side in item.censored else '')
+                         for side, value in (('high', item.boundary),
+                                             ('low', item.boundary_low)))
             texts.append(f'{low} .. {high}' if axis.two_sided else high)
-        lines.append([f'{study} ({axis.unit})', *texts])
-    return text_table(['tolerated (boundary; * edge of the range swept)', *controllers], lines)
-
-
-def _censored(result: StudyResult, side: str) -> bool:
-    """Whether the combined boundary of a side is the edge of the swept range in the scenario
-    that sets it (the true boundary is at least that far)."""
-    value = result.boundary if side == 'high' else result.boundary_low
-    return any(side in s.censored and (s.boundary if side == 'high' else s.boundary_low) == value
-               for s in result.scenarios)
+        lines.append([f'{study} ({axis.unit}) [{Path(scenario).stem}]', *texts])
+    return text_table(['tolerated (* edge of the range swept)', *controllers], lines)
 
 
 def write_json(path: Path, results: Sequence[StudyResult]) -> None:
