@@ -193,9 +193,10 @@ class ProgressBar:
             return
         self._last, self._tenth = now, tenth
         elapsed = now - self.start
-        eta = elapsed / self.done * (self.total - self.done) if self.done else float('nan')
+        eta = (f'{elapsed / self.done * (self.total - self.done):.0f} s' if self.done
+               else '?')
         filled = round(fraction * self.WIDTH)
         text = (f'{self.label} [{"#" * filled}{"." * (self.WIDTH - filled)}] '
-                f'{self.done}/{self.total} runs, {elapsed:.1f} s, ETA {eta:.0f} s')
+                f'{self.done}/{self.total} runs, {elapsed:.1f} s, ETA {eta}')
         end = '\n' if self.done >= self.total or not self.in_place else ''
         print(f'\r{text}' if self.in_place else text, end=end, file=sys.stderr, flush=True)
