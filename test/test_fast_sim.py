@@ -127,6 +127,19 @@ def test_engine_choice() -> None:
         assert fast_sim.choose_engine(long_run, 'auto') == 'compiled'
 
 
+@needs_numba
+def test_model_error_runs_in_python_where_the_law_keeps_its_own_model() -> None:
+    # The compiled loop gives the law the plant's constants: with model error (Sect. 7.2 ii)
+    # it would hide the error; 'auto' runs such a scenario in Python, 'compiled' refuses it.
+    wrong_model = scenario('crouch_model_error', 'angular_momentum')
+    assert wrong_model.controller_model != wrong_model.robot
+    simulate(scenario('straighten', duration=0.01), engine='compiled')  # 'auto' would compile
+    assert fast_sim.choose_engine(scenario('crouch'), 'auto') == 'compiled'
+    assert fast_sim.choose_engine(wrong_model, 'auto') == 'python'
+    with pytest.raises(ParameterError, match='model error'):
+        fast_sim.choose_engine(wrong_model, 'compiled')
+
+
 def test_the_kernel_in_python_is_the_same_function() -> None:
     """run_span is plain Python too: run uncompiled, it reproduces the Python loop's rows."""
     run = scenario('straighten', duration=0.2)

@@ -123,6 +123,10 @@ def compile_reason(scenario: Scenario) -> str:
     """Why the compiled engine cannot run this scenario, or '' if it can."""
     if not scenario.imperfections.perfect:
         return 'imperfections are switched on (the compiled loop is the perfect case only)'
+    if scenario.controller_model != scenario.robot:
+        # run_span hands law_torque the plant's constants: the law would see the true model.
+        return ("the controller's model differs from the plant (model error): the compiled "
+                "loop gives the law the plant's constants")
     if not controller_class(scenario.controller).has_compiled_law():
         return f'controller {scenario.controller} has no compiled law'
     if not any(span.constant for span in plan_spans(scenario.command, scenario.control_period,
