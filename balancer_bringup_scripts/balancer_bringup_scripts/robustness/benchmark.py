@@ -34,6 +34,8 @@ QUICK_SCENARIOS = ('straighten',)
 QUICK_CONTROLLERS = ('angular_momentum', 'lqr')
 QUICK_RESOLUTION_FACTOR = 10.0
 """--quick refines boundaries to 10 times each axis's resolution."""
+QUICK_DURATION = 3.0
+"""--quick runs 3 s of each scenario (straighten settles in about 1.2 s)."""
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,11 @@ class Config:
     studies: tuple[str, ...] = tuple(STUDIES)
     quick: bool = False
     seed: int = 0
+
+    @property
+    def duration(self) -> float | None:
+        """The runs' duration override: QUICK_DURATION for --quick, else the scenario's."""
+        return QUICK_DURATION if self.quick else None
 
     def __post_init__(self) -> None:
         for name in self.controllers:
@@ -186,7 +193,8 @@ class Benchmark:
         """The run of a cell at a point; values at the nominal are left out (one nominal run)."""
         values = tuple((name, float(v)) for name, v, nominal
                        in zip(cell.study.axes, point, cell.nominal, strict=True) if v != nominal)
-        return RunDescription(cell.scenario, cell.controller, values, self.config.seed)
+        return RunDescription(cell.scenario, cell.controller, values, self.config.seed,
+                              self.config.duration)
 
     def compute(self, label: str, descriptions: Sequence[RunDescription]) -> None:
         """Rows for every description: from the cache, or computed through the executor."""

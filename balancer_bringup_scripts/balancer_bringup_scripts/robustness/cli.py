@@ -51,8 +51,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     parser.add_argument('--axes', metavar='A,B', help=f'studies (default all: {",".join(STUDIES)})')
     parser.add_argument('--quick', action='store_true',
                         help=f'a small version (under a minute): {",".join(QUICK_CONTROLLERS)} '
-                             f'on {",".join(QUICK_SCENARIOS)}, 3 levels per axis, a 5 x 5 '
-                             'basin, coarse boundaries')
+                             f'on {",".join(QUICK_SCENARIOS)}, runs of 3 s, 3 levels per '
+                             'axis, a 5 x 5 basin, coarse boundaries')
     parser.add_argument('--seed', type=int, default=0, metavar='N',
                         help='seed of every run\'s random draws (default 0)')
     parser.add_argument('--scheduler', metavar='tcp://HOST:PORT',
