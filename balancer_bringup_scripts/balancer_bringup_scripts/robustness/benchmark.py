@@ -55,7 +55,10 @@ class Config:
 
     def __post_init__(self) -> None:
         for name in self.controllers:
-            controller_class(name)
+            try:
+                controller_class(name)
+            except ParameterError as error:
+                raise ParameterError(f'--controllers: {error}') from None
         unknown = [name for name in self.studies if name not in STUDIES]
         if unknown:
             raise ParameterError(f'--axes: unknown {", ".join(unknown)}; known: '
