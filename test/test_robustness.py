@@ -269,3 +269,18 @@ def test_a_real_dask_scheduler_and_two_workers_give_the_local_result(tmp_path: P
                 process.wait()
         for log in logs:
             log.close()
+
+
+@pytest.mark.parametrize(('args', 'message'), [
+    (['--controllers', 'nope'], '--controllers: unknown controller'),
+    (['--axes', 'delay,nope'], '--axes: unknown nope'),
+    (['--workers', '-1'], '--workers must be 0'),
+    (['--seed', '-3'], '--seed must be'),
+    (['--scheduler', 'tcp://127.0.0.1:1', '--workers', '2'], 'not with --scheduler'),
+])
+def test_bad_options_are_refused_by_name(args: list[str], message: str, tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(['robustness', '--out', str(tmp_path), '--axes', 'delay', *args])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / 'cache.jsonl').exists()
