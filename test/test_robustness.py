@@ -24,6 +24,7 @@ from balancer_bringup_scripts.robustness.execution import (
     RunCache,
     SerialExecutor,
 )
+from balancer_bringup_scripts.robustness.outputs import write_rows
 from balancer_bringup_scripts.robustness.runs import (
     RUN_ONLY_COLUMNS,
     Row,
@@ -284,3 +285,16 @@ def test_bad_options_are_refused_by_name(args: list[str], message: str, tmp_path
     assert code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / 'cache.jsonl').exists()
+
+
+def test_every_run_is_written_as_csv_and_parquet_when_pyarrow_is_there(tmp_path: Path) -> None:
+    rows = [execute_run(RunDescription('straighten', 'lqr', values, duration=1.0))
+            for values in ((), (('delay', 3.0),), (('model_lc2', 0.5),))]
+    written = write_rows(tmp_path, rows)
+    table = rows_of(tmp_path)
+    assert [row['key'] for row in table] == sorted(row['key'] for row in rows)
+    assert {row['outcome'] for row in table} >= {'invalid'}
+    assert written[0] == tmp_path / 'runs.csv'
+    parquet = pytest.importorskip('pyarrow.parquet')
+    assert written[1] == tmp_path / 'runs.parquet'
+    assert parquet.read_table(written[1]).num_rows == len(rows)
