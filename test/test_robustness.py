@@ -163,10 +163,13 @@ def rows_of(out: Path) -> list[dict[str, str]]:
 
 
 def robustness(out: Path, *args: str) -> list[dict[str, Any]]:
-    """balancer-sim robustness in this process; the JSON it wrote."""
-    code = main(['robustness', '--out', str(out), '--json', str(out / 'r.json'), '--quiet',
-                 *args])
-    assert code == 0
+    """balancer-sim robustness in a process of its own (a LocalCluster's helper processes, e.g.
+    multiprocessing's resource tracker, end with it, not with pytest); the JSON it wrote."""
+    done = subprocess.run(
+        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.cli_sim', 'robustness', '--out',
+         str(out), '--json', str(out / 'r.json'), '--quiet', *args],
+        capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
     result: list[dict[str, Any]] = json.loads((out / 'r.json').read_text(encoding='utf-8'))
     return result
 
