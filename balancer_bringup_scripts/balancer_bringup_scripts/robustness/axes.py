@@ -1,11 +1,11 @@
 """The robustness axes: one table entry per axis (name, unit, default levels, value -> Scenario).
 
 An axis maps one number to a variant of a scenario: the true plant's parameter scaled while the
-controller keeps its model, a command delay or loss, an encoder bias or resolution, an offset of
-the initial state, another target, another pole. A new axis (e.g. measurement noise once
-:class:`~balancer_bringup_scripts.imperfections.Imperfections` has it) is one more entry in
-:data:`AXES`; a study (:data:`STUDIES`) sweeps one axis (with bisection of its boundary) or a
-grid over two (a heatmap: the basin of attraction, m2 error x delay).
+controller keeps its model, measurement noise (with and without the observers), torque noise, a
+slow torque response, a command delay or loss, an encoder bias or resolution, an offset of the
+initial state, another target, another pole. A new axis is one more entry in :data:`AXES`; a
+study (:data:`STUDIES`) sweeps one axis (with bisection of its boundary) or a grid over two (a
+heatmap: the basin of attraction, m2 error x delay).
 """
 
 from __future__ import annotations
@@ -19,11 +19,13 @@ import numpy as np
 from balancer_bringup_scripts.metrics import RunMetrics
 from balancer_bringup_scripts.profile import CommandProfile
 from balancer_bringup_scripts.scenario import Scenario
+from balancer_control.observer import PAPER_RHO
 from balancer_control.registry import controller_class
 from balancer_plant.encoders import Encoder
 from balancer_plant.errors import ParameterError
 from balancer_plant.link_faults import LinkParameters
 from balancer_plant.model import JointState, RobotModel
+from balancer_plant.noise import MeasurementNoise, TorqueNoise
 
 BALANCE_BAND_DEG = 5.0
 """Half-width (deg) of the band "balanced" allows around the target, on q1 and on q2."""
@@ -133,6 +135,45 @@ def _initial_offset(joint: int) -> Apply:
     return apply
 
 
+NOISE_FIELDS = {'q1': ('deg', 20.0), 'q2': ('deg', 20.0), 'q1_dot': ('deg/s', 200.0),
+                'q2_dot': ('deg/s', 200.0)}
+"""The measurement-noise axes: the joint quantity, its unit (degrees at the edge, as the other
+angle axes) and the default range's top (0..top in 11 levels)."""
+
+
+def _measurement_noise(name: str, observer: bool) -> Apply:
+    """Gaussian noise of ``value`` (deg or deg/s, one standard deviation) on the measured ``name``
+    (q1, q2 or a rate), with the paper's Harnefors-Nee observers estimating the rates from the
+    noisy angles (``observer``) or the true rates plus the noise handed to the controller."""
+    def apply(scenario: Scenario, value: float) -> Scenario:
+        imperfections = scenario.imperfections
+        if observer and imperfections.observer_rho is None:
+            imperfections = replace(imperfections, observer_rho=PAPER_RHO)
+        if value > 0:  # seeded per run (runs.seeded)
+            sigma = {key: math.radians(value) if key == name else 0.0 for key in NOISE_FIELDS}
+            imperfections = replace(imperfections, noise=MeasurementNoise(
+                q1=sigma['q1'], q2=sigma['q2'], q1_dot=sigma['q1_dot'], q2_dot=sigma['q2_dot']))
+        return replace(scenario, imperfections=imperfections)
+    return apply
+
+
+def _torque_noise(scenario: Scenario, value: float) -> Scenario:
+    """Gaussian noise of ``value`` N m (one standard deviation) on the applied hip torque."""
+    if value == 0:
+        return scenario
+    return replace(scenario, imperfections=replace(scenario.imperfections,
+                                                   torque_noise=TorqueNoise(sigma=value)))
+
+
+def _torque_lag(scenario: Scenario, value: float) -> Scenario:
+    """The double_pendulum leaderboard's torque response tau = tau_prev + k (tau_des - tau_prev)
+    with k = 1 - ``value``: 0 is an ideal torque source, 0.9 passes a tenth of each change."""
+    if value == 0:
+        return scenario
+    return replace(scenario, imperfections=replace(scenario.imperfections,
+                                                   torque_response=1.0 - value))
+
+
 def _final_target(scenario: Scenario) -> float:
     """The scenario's last commanded q2d (deg): the setpoint it ends at."""
     segments = scenario.command.segments
@@ -181,6 +222,17 @@ AXES: dict[str, Axis] = {axis.name: axis for axis in (
     Axis('resolution_q2', 'deg/count', 'q2 encoder quantised to this angle per count (0: exact)',
          (0.0, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.5, 10.0), (0.0, 1.0, 5.0),
          _encoder_resolution(1), resolution=0.1),
+    *(Axis(f'noise_{name}{"_observer" if observer else ""}', unit,
+           f'seeded Gaussian noise (1 sigma) on the measured {name}'
+           + (', rates estimated by the Harnefors-Nee observers' if observer else ''),
+           _levels(0.0, top, 11), (0.0, top / 2, top), _measurement_noise(name, observer),
+           resolution=top / 100)
+      for name, (unit, top) in NOISE_FIELDS.items() for observer in (False, True)),
+    Axis('torque_noise', 'N m', 'seeded Gaussian noise (1 sigma) on the applied hip torque',
+         _levels(0.0, 10.0, 11), (0.0, 3.0, 10.0), _torque_noise, resolution=0.1),
+    Axis('torque_lag', '1', 'torque response tau += (1 - value) (tau_des - tau) per period '
+         '(k_resp = 1 - value; 0: ideal)', _levels(0.0, 0.99, 12), (0.0, 0.5, 0.95),
+         _torque_lag, resolution=0.01),
     Axis('target', 'deg', 'the last step commands this q2d (across the balance range)',
          _levels(-160.0, 160.0, 41), (-150.0, -90.0, 0.0, 90.0), _target, resolution=1.0,
          two_sided=True, nominal=_final_target),
@@ -195,7 +247,7 @@ AXES: dict[str, Axis] = {axis.name: axis for axis in (
          _levels(-60.0, 60.0, 41), _levels(-60.0, 60.0, 5), _initial_offset(1),
          resolution=0.5, two_sided=True),
 )}
-"""Every axis, by name. The pending ones (docs/robustness.md) need new Imperfections fields."""
+"""Every axis, by name."""
 
 
 @dataclass(frozen=True)

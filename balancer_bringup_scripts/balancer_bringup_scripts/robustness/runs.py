@@ -16,6 +16,7 @@ import time
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+from balancer_bringup_scripts.imperfections import Imperfections
 from balancer_bringup_scripts.metrics import compute_metrics
 from balancer_bringup_scripts.robustness.axes import AXES, is_balanced
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
@@ -77,6 +78,15 @@ def warm_up() -> None:
         simulate(load_scenario('straighten').with_overrides(duration=0.01), engine='compiled')
 
 
+def seeded(imperfections: Imperfections, seed: int) -> Imperfections:
+    """The imperfections with every noise drawn from the run's ``seed`` (measurement noise with
+    it, torque noise with the next one, so the two are not the same numbers)."""
+    noise, torque = imperfections.noise, imperfections.torque_noise
+    return replace(imperfections,
+                   noise=None if noise is None else replace(noise, seed=seed),
+                   torque_noise=None if torque is None else replace(torque, seed=seed + 1))
+
+
 def variant(description: RunDescription) -> Scenario:
     """The scenario variant the description means (ParameterError if it makes no robot)."""
     scenario = cached_scenario(description.scenario).with_overrides(
@@ -86,6 +96,7 @@ def variant(description: RunDescription) -> Scenario:
     link = scenario.imperfections.link
     if link is not None and link.seed != description.seed:
         scenario = scenario.with_imperfections(link=replace(link, seed=description.seed))
+    scenario = replace(scenario, imperfections=seeded(scenario.imperfections, description.seed))
     RobotModel(scenario.robot).balanced_q1(scenario.initial_state.q2)  # a robot that can stand
     return scenario
 
