@@ -22,7 +22,7 @@ from typing import Any
 
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import graph_params
-from balancer_bringup_scripts.ros.bringup import run_graph
+from balancer_bringup_scripts.ros.graph import run_graph
 from balancer_bringup_scripts.scenario import load_scenario
 
 try:

@@ -23,8 +23,9 @@ from typing import Any
 
 from balancer_bringup_scripts.bag import open_bag
 from balancer_bringup_scripts.graph_params import graph_params
-from balancer_bringup_scripts.ros.bringup import STEP_TOPICS, run_graph
+from balancer_bringup_scripts.ros.graph import run_graph
 from balancer_bringup_scripts.scenario import load_scenario
+from balancer_plant.topics import STEP_TOPICS
 
 
 def rss_mib(pid: int) -> float | None:

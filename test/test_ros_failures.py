@@ -21,7 +21,8 @@ from rosbags.highlevel import AnyReader
 from balancer_bringup_scripts.bag import read_trace_bag, write_trace_bag
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import PLANT, graph_params
-from balancer_bringup_scripts.ros.bringup import Graph, RunResult, describe, main, report, run_graph
+from balancer_bringup_scripts.ros.bringup import main, report
+from balancer_bringup_scripts.ros.graph import Graph, RunResult, describe, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import Trace

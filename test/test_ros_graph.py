@@ -26,7 +26,7 @@ from balancer_bringup_scripts.bag import read_trace_bag
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import PLANT, graph_params, params_yaml
 from balancer_bringup_scripts.metrics import compute_metrics
-from balancer_bringup_scripts.ros.bringup import RECORDER_WINDOW, Graph, describe, run_graph
+from balancer_bringup_scripts.ros.graph import RECORDER_WINDOW, Graph, describe, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import SERIES, Trace

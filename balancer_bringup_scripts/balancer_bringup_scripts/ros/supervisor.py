@@ -1,0 +1,68 @@
+"""The bringup's node processes: started with ``sys.executable -m``, watched, stopped with bounded
+signals, and never left behind (each gets a parent-death signal: docs/failure.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from balancer_bringup_scripts.graph_params import (
+    CONTROLLER,
+    LINK,
+    PLANT,
+    REFERENCE,
+    SENSORS,
+)
+from balancer_plant.lifetime import PARENT_ENV
+
+MODULES = {PLANT: 'balancer_plant.ros.plant_node', SENSORS: 'balancer_control.ros.sensor_node',
+           CONTROLLER: 'balancer_control.ros.controller_node',
+           REFERENCE: 'balancer_bringup_scripts.ros.reference_node',
+           LINK: 'balancer_plant.ros.link_node'}
+"""The module each node runs from (``python -m``), by node name."""
+
+
+class Children:
+    """The node processes: started with sys.executable -m, stopped with bounded signals."""
+
+    def __init__(self, params_file: Path, env: dict[str, str]) -> None:
+        self.params_file = params_file
+        self.env = env
+        self.processes: dict[str, subprocess.Popen[bytes]] = {}
+
+    def start(self, names: Sequence[str], extra: dict[str, list[str]] | None = None) -> None:
+        """One process per node; ``extra`` ROS arguments (remappings) by node name."""
+        for name in names:
+            command = [sys.executable, '-m', MODULES[name], '--ros-args', '--params-file',
+                       str(self.params_file), '-r', f'__node:={name}',
+                       *(extra or {}).get(name, [])]
+            env = {**self.env, PARENT_ENV: str(os.getpid())}  # the node dies with us
+            self.processes[name] = subprocess.Popen(command, env=env, start_new_session=True)
+
+    def dead(self) -> str:
+        """'' while every node runs, else which one exited and how."""
+        for name, process in self.processes.items():
+            code = process.poll()
+            if code is not None:
+                return f'the {name} node exited with code {code}'
+        return ''
+
+    def stop(self, grace: float = 10.0) -> None:
+        """SIGINT, wait; then SIGTERM, wait; then SIGKILL: no process outlives the bringup."""
+        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [p for p in self.processes.values() if p.poll() is None]
+            if not alive:
+                return
+            for process in alive:
+                process.send_signal(sig)
+            deadline = time.monotonic() + wait
+            for process in alive:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    process.wait(max(deadline - time.monotonic(), 0.01))
