@@ -22,7 +22,7 @@ SOURCES := $(shell find $(PY_PACKAGES) -name '*.py' -o -name 'setup.py' -o -name
 .PHONY: install demo test lint bench clean
 
 $(STAMP): requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) \
-		$(addprefix balancer_msgs/,CMakeLists.txt package.xml pyproject.toml) $(wildcard balancer_msgs/msg/*.msg)
+		$(addprefix balancer_msgs/,CMakeLists.txt package.xml pyproject.toml) $(wildcard balancer_msgs/msg/*.msg balancer_msgs/srv/*.srv)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	tools/requirements $(PLATFORM) > $(VENV)/requirements.txt
 	$(BIN)/pip install --quiet --disable-pip-version-check -r $(VENV)/requirements.txt

@@ -52,6 +52,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControllerState.msg"
   "msg/HipCommand.msg"
   "msg/PlantStatus.msg"
+  "srv/ControllerStatus.srv"
+  "srv/LinkStatus.srv"
   DEPENDENCIES std_msgs
 )
 

@@ -9,7 +9,6 @@ bringup that stops when the controller refuses part of a scenario's command.
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys
@@ -44,10 +43,11 @@ from balancer_control.registry import CONTROLLERS, make_controller
 from balancer_control.ros.controller_node import ControllerNode
 from balancer_control.ros.sensor_node import SensorNode
 from balancer_msgs.msg import BalanceSetpoint, HipCommand, PlantStatus
+from balancer_msgs.srv import ControllerStatus
 from balancer_plant.errors import TargetError
 from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
 from balancer_plant.param_tree import flatten
-from balancer_plant.ros.conversions import joint_state, stamp
+from balancer_plant.ros.conversions import joint_state, message_fields, stamp
 from balancer_plant.ros.plant_node import PlantNode, main
 from balancer_plant.ros.qos import DIAGNOSTICS_QOS, SCHEDULE_QOS, STREAM_QOS
 from balancer_plant.topics import DIAGNOSTICS, GRAPH_TOPIC_TYPES
@@ -231,16 +231,19 @@ class Probe:
 
     def trigger(self, service: str) -> Any:
         """Call a std_srvs/Trigger service and return its answer."""
-        client = self.node.create_client(Trigger, service)
+        return self.call(service, Trigger)
+
+    def call(self, service: str, kind: Any) -> Any:
+        """Call a service of type ``kind`` without request fields and return its answer."""
+        client = self.node.create_client(kind, service)
         self.wait_for(client.service_is_ready, f'service {service}')
-        future = client.call_async(Trigger.Request())
+        future = client.call_async(kind.Request())
         self.wait_for(future.done, f'answer from {service}')
         return future.result()
 
     def reference_status(self) -> dict[str, Any]:
         """The controller's ~/reference_status: what its schedule holds, what it refused."""
-        answer: dict[str, Any] = json.loads(self.trigger('/controller/reference_status').message)
-        return answer
+        return message_fields(self.call('/controller/reference_status', ControllerStatus))
 
     def set_parameter(self, node: str, name: str, value: Any) -> Any:
         """Set one parameter through the node's SetParameters service (as ros2 param set)."""

@@ -32,6 +32,7 @@ from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import SERIES, Trace
 from balancer_control.ros.controller_node import ControllerNode
 from balancer_control.stage_specs import control_params
+from balancer_msgs.srv import ControllerStatus
 from balancer_plant.noise import MeasurementNoise, TorqueNoise
 from balancer_plant.ros.plant_node import PlantNode
 
@@ -573,19 +574,20 @@ def test_nodes_run_by_hand_start_and_stop_quietly_on_ctrl_c_and_sigterm(
                 pytest.fail(f'no {what} within 60 s')
             executor.spin_once(timeout_sec=0.05)
     try:
-        def trigger(service: str) -> Any:
-            client = probe.create_client(Trigger, service)
+        def call(service: str, kind: Any) -> Any:
+            client = probe.create_client(kind, service)
             spin_until(client.service_is_ready, service)
-            future = client.call_async(Trigger.Request())
+            future = client.call_async(kind.Request())
             spin_until(future.done, f'an answer from {service}')
             return future.result()
+
+        def holds_a_reference() -> bool:
+            status = call('/controller/reference_status', ControllerStatus)
+            return bool(status.setpoints + status.trajectories)
         # as docs/ros_graph.md says: the controller holds a reference before the plant starts
-        spin_until(lambda: trigger('/controller/reference_status').success, 'a reference')
-        client = probe.create_client(Trigger, '/plant/start')
-        spin_until(client.service_is_ready, 'plant ~/start')
-        future = client.call_async(Trigger.Request())
-        spin_until(future.done, 'an answer from ~/start')
-        assert future.result().success, future.result().message
+        spin_until(holds_a_reference, 'a reference')
+        started = call('/plant/start', Trigger)
+        assert started.success, started.message
         spin_until(lambda: len(statuses) >= 200 or any(s.fault for s in statuses), '200 steps')
         assert not any(s.fault for s in statuses), statuses[-1].fault
         for index, process in enumerate(processes.values()):

@@ -10,7 +10,6 @@ input (refused here or by the node).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,7 +23,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState as JointStateMsg
-from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from balancer_bringup_scripts.cli_sim import cli_angle
@@ -42,7 +40,9 @@ from balancer_control.reference_schedule import (
 from balancer_control.registry import controller_class
 from balancer_control.ros.reference_messages import entry_message
 from balancer_msgs.msg import BalanceSetpoint
+from balancer_msgs.srv import ControllerStatus
 from balancer_plant.errors import BalancerError
+from balancer_plant.ros.conversions import message_fields
 from balancer_plant.ros.qos import DIAGNOSTICS_QOS, SCHEDULE_QOS, STREAM_QOS
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
@@ -112,16 +112,15 @@ def reference_status(node: Node) -> dict[str, Any] | None:
     Asked up to three times: a server can lose the answer to a client whose reply reader has not
     matched yet ("failed to send response").
     """
-    client = node.create_client(Trigger, f'/{CONTROLLER}/reference_status')
+    client = node.create_client(ControllerStatus, f'/{CONTROLLER}/reference_status')
     try:
         if not client.wait_for_service(timeout_sec=TIMEOUT):
             return None
         for _ in range(3):
-            future = client.call_async(Trigger.Request())
+            future = client.call_async(ControllerStatus.Request())
             rclpy.spin_until_future_complete(node, future, timeout_sec=2.0)
             if future.done():
-                status: dict[str, Any] = json.loads(future.result().message)
-                return status
+                return message_fields(future.result())
             client.remove_pending_request(future)
         return None
     finally:

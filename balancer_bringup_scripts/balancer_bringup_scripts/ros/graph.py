@@ -6,7 +6,6 @@ drain of the bag, and the run's result. The bringup's CLI (:mod:`.bringup`) driv
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import os
 import signal
@@ -42,7 +41,9 @@ from balancer_bringup_scripts.scenario import Scenario
 from balancer_bringup_scripts.sim import step_window
 from balancer_bringup_scripts.trace import Trace
 from balancer_control.reference_schedule import Setpoint
+from balancer_msgs.srv import ControllerStatus, LinkStatus
 from balancer_plant.errors import BalancerError
+from balancer_plant.ros.conversions import message_fields
 from balancer_plant.ros.link_node import LINK_INPUT
 from balancer_plant.ros.spin import STOP_SIGNALS
 from balancer_plant.topics import (
@@ -134,10 +135,12 @@ class Graph:
         # Clients are made before the executor spins: creating or destroying them from this
         # thread while the EventsExecutor spins in another deadlocks.
         self.linked = LINK in params
-        services = [f'/{PLANT}/start', f'/{CONTROLLER}/reference_status']
-        services += [f'/{LINK}/status'] if self.linked else []
-        self.clients = {service: self.client_node.create_client(Trigger, service)
-                        for service in services}
+        services: dict[str, Any] = {f'/{PLANT}/start': Trigger,
+                                    f'/{CONTROLLER}/reference_status': ControllerStatus}
+        if self.linked:
+            services[f'/{LINK}/status'] = LinkStatus
+        self.clients = {service: self.client_node.create_client(kind, service)
+                        for service, kind in services.items()}
         # One timer for every wait: timers made after the first spin never fire here.
         self._poll: Callable[[], None] | None = None
         self.client_node.create_timer(0.02, lambda: self._poll() if self._poll else None)
@@ -237,9 +240,8 @@ class Graph:
         else:
             self.children.start(NODES)
 
-    def call(self, service: str, timeout: float, *, interruptible: bool = True
-             ) -> Trigger.Response:
-        """Call a std_srvs/Trigger service once it is available.
+    def call(self, service: str, timeout: float, *, interruptible: bool = True) -> Any:
+        """Call a service without request fields (``~/start``, a status) once it is available.
 
         Not ``interruptible``: a stop signal is held until the answer is in (the run then stops
         cleanly at once), so that a call that takes effect is never abandoned half-way.
@@ -247,11 +249,10 @@ class Graph:
         client = self.clients[service]
         self.wait_for(client.service_is_ready, timeout, f'service {service}',
                       interruptible=interruptible)
-        future = client.call_async(Trigger.Request())
+        future = client.call_async(client.srv_type.Request())
         self.wait_for(future.done, timeout, f'an answer from {service}',
                       interruptible=interruptible)
-        result: Trigger.Response = future.result()
-        return result
+        return future.result()
 
     def connect(self) -> None:
         """Wait until every topic is matched and the controller holds the whole reference."""
@@ -292,8 +293,9 @@ class Graph:
 
     def poll_status(self, service: str, expected: dict[str, int], what: str,
                     stop: Callable[[dict[str, Any]], bool] | None = None) -> dict[str, Any]:
-        """Ask a Trigger service whose answer is JSON until each ``expected`` key is at least
-        its value (or ``stop`` holds for the answer); the last answer.
+        """Ask a status service (balancer_msgs ControllerStatus, LinkStatus) until each
+        ``expected`` field of its reply is at least its value (or ``stop`` holds for the reply);
+        the last reply's fields.
 
         A request unanswered after :data:`ANSWER_TIMEOUT` is given up and asked again: a server
         that answers before its reply reaches a matched reader loses the answer ("failed to send
@@ -309,9 +311,9 @@ class Graph:
                     return False
                 client.remove_pending_request(pending.pop()[0])
             if not pending:
-                pending.append((client.call_async(Trigger.Request()), time.monotonic()))
+                pending.append((client.call_async(client.srv_type.Request()), time.monotonic()))
                 return False
-            status.update(json.loads(pending.pop()[0].result().message))
+            status.update(message_fields(pending.pop()[0].result()))
             return bool(stop and stop(status)) or all(status[key] >= value
                                                       for key, value in expected.items())
         status: dict[str, Any] = {}
@@ -382,8 +384,7 @@ class Graph:
         if not self.linked:
             return None
         answer = self.call(f'/{LINK}/status', CONNECT_TIMEOUT, interruptible=False)
-        counts: dict[str, int] = json.loads(answer.message)
-        return counts
+        return {name: int(value) for name, value in message_fields(answer).items()}
 
     def close(self, run_info: str) -> Path | None:
         """Stop the nodes and the executor, close the bag, shut rclpy down."""

@@ -16,14 +16,12 @@ estimate, answered with no command.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from collections.abc import Callable
 from types import SimpleNamespace
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState as JointStateMsg
-from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from balancer_control.balance_range import check_entry
@@ -34,6 +32,7 @@ from balancer_control.registry import CONTROLLERS
 from balancer_control.ros.reference_messages import setpoint_entry, trajectory_entry
 from balancer_control.stage_specs import ControlSpec, control_params
 from balancer_msgs.msg import BalanceSetpoint, ControllerState, HipCommand
+from balancer_msgs.srv import ControllerStatus
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.model import JointState
 from balancer_plant.parameters import Value
@@ -88,7 +87,7 @@ class ControllerNode(Node):
                                                {JOINT_STATES_ESTIMATED: 'estimate'})
         subscribe_schedule(self, BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint)
         subscribe_schedule(self, JointTrajectory, HIP_TRAJECTORY, self._on_trajectory)
-        self.create_service(Trigger, '~/reference_status', self._on_status)
+        self.create_service(ControllerStatus, '~/reference_status', self._on_status)
 
     # --- parameters -----------------------------------------------------------------------
     def _build(self, values: dict[str, Value]) -> Controller:
@@ -155,13 +154,11 @@ class ControllerNode(Node):
                                      lambda: read_joint_state(message, JOINT_NAMES),
                                      kept='no command for this estimate')
 
-    def _on_status(self, _request: Trigger.Request, response: Trigger.Response
-                   ) -> Trigger.Response:
-        setpoints, trajectories = self.schedule.counts()
-        response.success = len(self.schedule) > 0
-        response.message = json.dumps({'setpoints': setpoints, 'trajectories': trajectories,
-                                       'rejected': self.rejected,
-                                       'controller': self.table['controller']})
+    def _on_status(self, _request: ControllerStatus.Request,
+                   response: ControllerStatus.Response) -> ControllerStatus.Response:
+        response.setpoints, response.trajectories = self.schedule.counts()
+        response.rejected = self.rejected
+        response.controller = str(self.table['controller'])
         return response
 
     # --- one control step -----------------------------------------------------------------

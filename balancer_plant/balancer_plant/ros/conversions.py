@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState as JointStateMsg
@@ -11,6 +12,11 @@ from sensor_msgs.msg import JointState as JointStateMsg
 from balancer_plant.errors import BalancerError
 from balancer_plant.model import JointState
 from balancer_plant.timebase import join_ns, split_ns
+
+
+def message_fields(message: Any) -> dict[str, Any]:
+    """A message's (or a service reply's) fields by name, e.g. a ControllerStatus reply."""
+    return {name: getattr(message, name) for name in message.get_fields_and_field_types()}
 
 
 def stamp(ns: int) -> Time:

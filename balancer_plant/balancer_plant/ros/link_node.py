@@ -8,21 +8,20 @@ a :class:`~balancer_plant.link_faults.LinkFaults`, as offline. Its clock is the 
 (sim time): a command is sent at its stamp (the sample instant it answers) and released once
 /clock reaches the stamp plus the delay, so the delay is the same number of plant periods
 however far the plant lags behind the wall clock on a loaded machine (a wall-clock delay
-shrank there to about half as many periods). ``~/status`` (std_srvs/Trigger) answers the counts
-as JSON, with the publishers matched to its input and the subscriptions matched to its output
+shrank there to about half as many periods). ``~/status`` (balancer_msgs/LinkStatus) answers
+the counts, with the publishers matched to its input and the subscriptions matched to its output
 (the bringup starts the plant once both are there).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_srvs.srv import Trigger
 
 from balancer_msgs.msg import HipCommand
+from balancer_msgs.srv import LinkStatus
 from balancer_plant.link_faults import MAX_DELAY, LinkFaults, LinkParameters
 from balancer_plant.parameters import Param
 from balancer_plant.ros.conversions import stamp_to_ns
@@ -61,7 +60,7 @@ class LinkNode(Node):
         self.input = self.create_subscription(HipCommand, LINK_INPUT, self._on_command,
                                               STREAM_QOS)
         self.create_subscription(Clock, CLOCK, self._on_clock, STREAM_QOS)
-        self.create_service(Trigger, '~/status', self._on_status)
+        self.create_service(LinkStatus, '~/status', self._on_status)
 
     def _on_command(self, message: HipCommand) -> None:
         self.faults.send(stamp_to_ns(message.header.stamp), message)
@@ -76,12 +75,12 @@ class LinkNode(Node):
         for message in self.faults.deliver(self.now):
             self.command_pub.publish(message)
 
-    def _on_status(self, _request: Trigger.Request, response: Trigger.Response
-                   ) -> Trigger.Response:
-        response.success = True
-        response.message = json.dumps({
-            **self.faults.counts(), 'inputs': self.input.get_publisher_count(),
-            'outputs': self.command_pub.get_subscription_count()})
+    def _on_status(self, _request: LinkStatus.Request, response: LinkStatus.Response
+                   ) -> LinkStatus.Response:
+        for name, value in self.faults.counts().items():
+            setattr(response, name, value)
+        response.inputs = self.input.get_publisher_count()
+        response.outputs = self.command_pub.get_subscription_count()
         return response
 
     def destroy_node(self) -> None:
