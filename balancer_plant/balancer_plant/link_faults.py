@@ -21,6 +21,7 @@ import numpy.typing as npt
 from balancer_plant.checks import check_number
 from balancer_plant.errors import ParameterError
 from balancer_plant.jit import jitable
+from balancer_plant.timebase import seconds_to_ns
 from balancer_plant.watchdog import CommandWatchdog, watchdog_observe, watchdog_steps
 
 T = TypeVar('T')
@@ -74,7 +75,7 @@ class LinkFaults(Generic[T]):
 
     def __init__(self, parameters: LinkParameters) -> None:
         self.parameters = parameters
-        self.delay_ns = round(parameters.delay * 1e9)
+        self.delay_ns = seconds_to_ns(parameters.delay)
         self._random = random.Random(parameters.seed)
         self._queue: deque[tuple[int, T]] = deque()
         self.sent = 0
@@ -181,8 +182,8 @@ class CommandLink:
     def __init__(self, parameters: LinkParameters, period: float, hold: float,
                  watchdog: float) -> None:
         self.parameters = parameters
-        self.period_ns = round(period * 1e9)
-        self.delay_ns = round(parameters.delay * 1e9)
+        self.period_ns = seconds_to_ns(period)
+        self.delay_ns = seconds_to_ns(parameters.delay)
         self.held = hold
         self.ints = np.zeros(LINK_SLOTS, dtype=np.int64)
         self.ints[[LINK_HELD_STEP, LINK_NEWEST, LINK_TRIPPED_AT]] = -1

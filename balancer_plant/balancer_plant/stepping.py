@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from collections import Counter
 
+from balancer_plant.timebase import seconds_to_ns
+
 MAX_CATCH_UP = 1
 """Steps a real-time plant integrates at most per wake-up when it is behind the wall clock. One:
 in one process the nodes share one executor, and bursts of steps starved the sensors and the
@@ -28,7 +30,7 @@ real-time factor shows."""
 
 def step_ns(k: int, period: float) -> int:
     """The stamp (ns) of step k: t_k = k Ts in whole nanoseconds."""
-    return round(k * period * 1e9)
+    return seconds_to_ns(k * period)
 
 
 class LockstepStepper:

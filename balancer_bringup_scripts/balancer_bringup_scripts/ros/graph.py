@@ -139,6 +139,7 @@ class Graph:
                                     f'/{CONTROLLER}/reference_status': ControllerStatus}
         if self.linked:
             services[f'/{LINK}/status'] = LinkStatus
+        self.service_types = services
         self.clients = {service: self.client_node.create_client(kind, service)
                         for service, kind in services.items()}
         # One timer for every wait: timers made after the first spin never fire here.
@@ -249,7 +250,7 @@ class Graph:
         client = self.clients[service]
         self.wait_for(client.service_is_ready, timeout, f'service {service}',
                       interruptible=interruptible)
-        future = client.call_async(client.srv_type.Request())
+        future = client.call_async(self.service_types[service].Request())
         self.wait_for(future.done, timeout, f'an answer from {service}',
                       interruptible=interruptible)
         return future.result()
@@ -311,7 +312,8 @@ class Graph:
                     return False
                 client.remove_pending_request(pending.pop()[0])
             if not pending:
-                pending.append((client.call_async(client.srv_type.Request()), time.monotonic()))
+                request = self.service_types[service].Request()
+                pending.append((client.call_async(request), time.monotonic()))
                 return False
             status.update(message_fields(pending.pop()[0].result()))
             return bool(stop and stop(status)) or all(status[key] >= value

@@ -26,6 +26,7 @@ from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag.typestore import balancer_typestore
 from balancer_bringup_scripts.disk_guard import DiskGuard
 from balancer_plant.ros.qos import LATEST_QOS, subscribe_schedule
+from balancer_plant.timebase import join_ns
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
     DIAGNOSTICS,
@@ -59,7 +60,7 @@ _STAMP = {0: struct.Struct('>iI'), 1: struct.Struct('<iI')}
 def cdr_stamp_ns(raw: bytes) -> int:
     """The stamp (ns) of a CDR message that begins with a Header or a Time, such as /clock."""
     sec, nanosec = _STAMP[raw[1] & 1].unpack_from(raw, 4)
-    return int(sec) * 1_000_000_000 + int(nanosec)
+    return join_ns(sec, nanosec)
 
 
 def message_class(msgtype: str) -> Any:

@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState as JointStateMsg
 from balancer_control.stage_specs import SENSOR_PARAMS, SensorSpec
 from balancer_plant.errors import BalancerError
 from balancer_plant.parameters import Param, Value
-from balancer_plant.ros.conversions import joint_state, read_joint_state
+from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
 from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS
@@ -70,7 +70,7 @@ class SensorNode(Node):
         if state is None:
             return
         sample = self.stage.sample(state)
-        ns = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        ns = stamp_to_ns(message.header.stamp)
         estimate = sample.estimate
         if self.measured_pub is not None:
             self.measured_pub.publish(joint_state(ns, JOINT_NAMES,
