@@ -34,11 +34,9 @@ newest unread message. In lockstep there is never more than one outstanding, so 
 in real time a node that fell behind answers the present step instead of working through a queue
 of stale ones (measured before: the queue grew to a 0.6 s command latency in separate processes
 under load and the robot fell). The recorder and the plant's command reader keep deep queues."""
-SCHEDULE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Setpoints and trajectories as the balancer's nodes publish them: published ahead of time,
-kept for subscribers that join later."""
+SCHEDULE_QOS = STREAM_QOS
+"""Setpoints and trajectories as the balancer's nodes publish them: published ahead of time and
+kept (transient local, the last 1000) for subscribers that join later: the per-step profile."""
 SCHEDULE_LIVE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                                reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE)
