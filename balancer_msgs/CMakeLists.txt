@@ -30,6 +30,9 @@ endif()
 
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
+# Services (srv/) pull in service_msgs (the introspection events of Jazzy's rosidl): found here
+# so that its imported targets get the include-directory fix below too.
+find_package(service_msgs REQUIRED)
 
 # The ROS 2 PyPI wheels export include directories of the machine that built them; CMake refuses
 # non-existent ones. Drop those from every imported target (a no-op on a regular ROS install).
