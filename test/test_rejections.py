@@ -48,6 +48,7 @@ from balancer_plant.errors import TargetError
 from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
 from balancer_plant.param_tree import flatten
 from balancer_plant.ros.conversions import joint_state, stamp
+from balancer_plant.ros.diagnostics import REPORT_BURST
 from balancer_plant.ros.plant_node import PlantNode, main
 from balancer_plant.ros.qos import DIAGNOSTICS_QOS, SCHEDULE_QOS, STREAM_QOS
 from balancer_plant.topics import DIAGNOSTICS, GRAPH_TOPIC_TYPES
@@ -407,6 +408,31 @@ def test_a_bad_estimate_gets_no_command_and_the_controller_goes_on(
     probe.publish('/joint_states/estimated', estimate(0.001))
     probe.wait_for(lambda: bool(commands), 'a command for the valid estimate')
     assert [command.step for command in commands] == [1]
+
+
+@ros
+def test_refusals_between_valid_inputs_are_reported_at_a_bounded_rate(probe: Probe) -> None:
+    """Issue 14: a stranger's bad estimates between the graph's own end and start a streak each
+    time; at most REPORT_BURST reports go out at once, the rest are counted (``unreported``) in a
+    report the once-a-second flush sends. A refused estimate changes nothing: every valid one is
+    answered."""
+    controller(probe)
+    commands = probe.listen('/hip_command', HipCommand)
+    bad = 3 * REPORT_BURST
+    for k in range(bad):
+        probe.publish('/joint_states/estimated', estimate(0.001 * k, names=()))
+        probe.publish('/joint_states/estimated', estimate(0.001 * k))
+    probe.wait_for(lambda: len(commands) == bad, 'a command for every valid estimate')
+    assert [command.step for command in commands] == list(range(bad))
+    name = 'controller/joint_states/estimated'
+
+    def accounted() -> int:  # each report stands for itself and the refusals it says it held
+        return sum(1 + int(values(status).get('unreported', 0)) for status in probe.statuses
+                   if status.name == name)
+    probe.wait_for(lambda: accounted() == bad, 'every refusal reported or counted')
+    reports = [status for status in probe.statuses if status.name == name]
+    assert len(reports) < bad
+    assert any('unreported' in values(status) for status in reports)
 
 
 @ros

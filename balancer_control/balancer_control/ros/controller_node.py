@@ -132,7 +132,8 @@ class ControllerNode(Node):
             check_entry(self._build(self.table.values), entry)
         except BalancerError as error:
             self.rejected += 1
-            self.rejections.reject(input_name, str(error), value=value, kept=self._kept())
+            self.rejections.reject(input_name, str(error), repeat_key=str(error), value=value,
+                                   kept=self._kept())
             return
         self.schedule.add(entry)
 
@@ -168,6 +169,9 @@ class ControllerNode(Node):
 
     # --- one control step -----------------------------------------------------------------
     def _on_estimate(self, message: JointStateMsg) -> None:
+        estimate = self._read_estimate(message)  # first: a refused one changes nothing
+        if estimate is None:
+            return
         ns = stamp_to_ns(message.header.stamp)
         k = round(ns / self.period_ns)
         self.now = t = k * self.period
@@ -184,9 +188,6 @@ class ControllerNode(Node):
                 self._refuse_due(t, error)
             if self.reference is None:
                 return
-        estimate = self._read_estimate(message)
-        if estimate is None:
-            return
         try:
             output = self.stage.step(estimate)
         except BalancerError as error:  # e.g. Grizzle's law at its singularity

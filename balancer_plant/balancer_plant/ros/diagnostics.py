@@ -3,8 +3,9 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TypeVar
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -18,6 +19,33 @@ HARDWARE_ID = 'balancer'
 """hardware_id of every DiagnosticStatus the balancer nodes publish."""
 
 T = TypeVar('T')
+
+REPORTS_PER_SECOND = 10.0
+"""Reports (log line and DiagnosticStatus) per input and second of wall time, after a burst of
+:data:`REPORT_BURST`: a flood of refused input (issue 14) costs the node a counter per message,
+not a log line and a /diagnostics message each; what is held back is counted in the next report
+(``unreported``) or in one at most a second later."""
+REPORT_BURST = 20
+"""Reports per input that may go out back to back before :data:`REPORTS_PER_SECOND` applies."""
+
+
+@dataclass
+class _Budget:
+    """A token bucket of reports for one input, and the refusals it held back."""
+
+    tokens: float = float(REPORT_BURST)
+    when: float = field(default_factory=time.monotonic)
+    held: int = 0
+    last: tuple[str, int, dict[str, object]] | None = None
+
+    def take(self, now: float) -> bool:
+        """True if a report may go out now (and spends it)."""
+        self.tokens = min(float(REPORT_BURST), self.tokens + (now - self.when) * REPORTS_PER_SECOND)
+        self.when = now
+        if self.tokens >= 1.0:
+            self.tokens -= 1.0
+            return True
+        return False
 
 
 @dataclass
@@ -44,12 +72,19 @@ class Rejections:
     2nd, 4th, 8th, ... are reported, and the last when the streak ends (an accepted input, or a
     refusal for another reason), so a broken publisher at 1 kHz cannot flood the log and the bag
     while ``count`` still says how many were refused.
+
+    Whatever the streaks, at most :data:`REPORTS_PER_SECOND` reports per input go out (after a
+    burst of :data:`REPORT_BURST`): a stranger's flood interleaved with valid input would end
+    and start a streak every step. Held-back refusals are counted (``unreported``) in the next
+    report of the input, or in one sent by a once-a-second timer.
     """
 
     def __init__(self, node: Node) -> None:
         self.node = node
         self.publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self._streaks: dict[str, _Streak] = {}
+        self._budgets: dict[str, _Budget] = {}
+        node.create_timer(1.0, self.flush)
 
     def reject(self, input_name: str, reason: str, *, repeat_key: object = None,
                **values: object) -> None:
@@ -89,12 +124,33 @@ class Rejections:
         self.accept(input_name)
         return result
 
+    def flush(self) -> None:
+        """Report the refusals held back by the rate limit: the last one of each input, with the
+        number of the others."""
+        for input_name, budget in self._budgets.items():
+            if budget.last is not None and budget.take(time.monotonic()):
+                unreported, budget.held, last, budget.last = budget.held - 1, 0, budget.last, None
+                self._emit(input_name, *last, unreported)
+
     def _publish(self, input_name: str, reason: str, count: int,
                  values: dict[str, object]) -> None:
+        budget = self._budgets.setdefault(input_name, _Budget())
+        if not budget.take(time.monotonic()):
+            budget.held += 1
+            budget.last = (reason, count, values)
+            return
+        unreported, budget.held, budget.last = budget.held, 0, None
+        self._emit(input_name, reason, count, values, unreported)
+
+    def _emit(self, input_name: str, reason: str, count: int, values: dict[str, object],
+              unreported: int) -> None:
         name = f'{self.node.get_name()}/{input_name}'
         items = {**{key: str(value) for key, value in values.items()}, 'count': str(count)}
+        if unreported:
+            items['unreported'] = str(unreported)
         kept = f' (kept: {items["kept"]})' if 'kept' in items else ''
         again = f' [{count} in a row]' if count > 1 else ''
+        again += f' [{unreported} more report(s) held back by the rate limit]' if unreported else ''
         self.node.get_logger().error(f'refused {input_name}: {reason}{kept}{again}')
         status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=name, message=reason,
                                   hardware_id=HARDWARE_ID,
