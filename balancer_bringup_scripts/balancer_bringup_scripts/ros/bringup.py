@@ -73,6 +73,7 @@ from balancer_control.reference_schedule import Setpoint
 from balancer_plant.errors import BalancerError
 from balancer_plant.lifetime import PARENT_ENV
 from balancer_plant.ros.link_node import LINK_INPUT
+from balancer_plant.run_token import new_token
 from balancer_plant.topics import (
     CONTROLLER_STATE,
     DIAGNOSTICS,
@@ -183,11 +184,14 @@ class Graph:
         self.scenario = scenario
         self.params = params
         self.params_file = work / 'graph_params.yaml'
-        self.params_file.write_text(params_yaml(params), encoding='utf-8')
+        self.run_token = new_token()  # every node of this run, and only they, carry it
+        self.params_file.write_text(params_yaml({node: {**values, 'run_token': self.run_token}
+                                                 for node, values in params.items()}),
+                                    encoding='utf-8')
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.executor = EventsExecutor(context=self.context)
-        self.recorder = Recorder(bag, context=self.context)
+        self.recorder = Recorder(bag, context=self.context, run_token=self.run_token)
         self.client_node = Node('bringup', context=self.context)
         # Clients are made before the executor spins: creating or destroying them from this
         # thread while the EventsExecutor spins in another deadlocks.

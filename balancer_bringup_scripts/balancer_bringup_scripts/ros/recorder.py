@@ -25,6 +25,7 @@ from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag_types import balancer_typestore
 from balancer_bringup_scripts.disk_guard import DiskGuard
 from balancer_plant.ros.qos import SCHEDULE_QOS
+from balancer_plant.run_token import TOKEN_TOPICS, carries
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
     DIAGNOSTICS,
@@ -71,9 +72,13 @@ class Recorder(Node):
     ``--no-bag``: the end of the run is still known, the cost of recording is not paid).
     """
 
-    def __init__(self, folder: Path | None, name: str = 'recorder', **kwargs: object) -> None:
+    def __init__(self, folder: Path | None, name: str = 'recorder', run_token: str = '',
+                 **kwargs: object) -> None:
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
         self.folder = folder
+        self.run_token = run_token.encode()
+        """With a token, per-step messages without it (a stranger's) are neither recorded nor
+        followed, only counted in ``counts['foreign ' + topic]``."""
         self.store = balancer_typestore()
         self.writer: Writer | None = None
         self.guard: DiskGuard | None = None
@@ -113,6 +118,9 @@ class Recorder(Node):
 
     def _follow_status(self, raw: bytes) -> None:
         """Keep the latest /plant_status (raw: deserialised only when asked) and count it."""
+        if self.run_token and not carries(raw, self.run_token):
+            self.counts[f'foreign {PLANT_STATUS}'] += 1
+            return
         self._status_raw = raw
         self.counts[PLANT_STATUS] += 1
 
@@ -173,7 +181,17 @@ class Recorder(Node):
                 self.sim_ns = cdr_stamp_ns(raw)
                 write(connection, self.sim_ns, raw)
                 counts[topic] += 1
-        return record
+        token = self.run_token
+        if not token or topic not in TOKEN_TOPICS:
+            return record
+        foreign = f'foreign {topic}'
+
+        def record_own(raw: bytes) -> None:
+            if carries(raw, token):
+                record(raw)
+            else:
+                counts[foreign] += 1
+        return record_own
 
     def close(self, run_info: str) -> Path | None:
         """Write the run's /run_info message and metadata, and close the bag (if recording)."""

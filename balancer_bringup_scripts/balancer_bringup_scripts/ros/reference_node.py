@@ -23,6 +23,7 @@ from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import ParameterTable
 from balancer_plant.ros.qos import SCHEDULE_QOS
 from balancer_plant.ros.spin import run_node
+from balancer_plant.run_token import RUN_TOKEN_PARAM
 from balancer_plant.topics import BALANCE_SETPOINT, HIP_TRAJECTORY
 
 PARAMS = [
@@ -32,6 +33,7 @@ PARAMS = [
           '(docs/scenarios.md; angles in rad)'),
     Param('sine_spacing', SINE_SPACING, 's', 'time between the trajectory points of a sine',
           minimum=1e-4, maximum=1.0),
+    RUN_TOKEN_PARAM,
 ]
 
 
@@ -55,7 +57,8 @@ class ReferenceNode(Node):
         messages = plan(self.table.values)
         setpoints = self.create_publisher(BalanceSetpoint, BALANCE_SETPOINT, SCHEDULE_QOS)
         trajectories = self.create_publisher(JointTrajectory, HIP_TRAJECTORY, SCHEDULE_QOS)
-        for message in messages:
+        for message in messages:  # the token: the controller tells its graph's refusals apart
+            message.header.frame_id = str(self.table['run_token'])
             (setpoints if isinstance(message, BalanceSetpoint) else trajectories).publish(message)
         count = sum(isinstance(m, BalanceSetpoint) for m in messages)
         self.get_logger().info(f'published {count} setpoint(s) and {len(messages) - count} '

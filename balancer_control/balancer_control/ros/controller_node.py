@@ -41,7 +41,9 @@ from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_
 from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
 from balancer_plant.ros.parameters import ParameterTable
 from balancer_plant.ros.qos import SCHEDULE_QOS, STREAM_QOS
+from balancer_plant.ros.run_token import RunToken
 from balancer_plant.ros.spin import run_node
+from balancer_plant.run_token import RUN_TOKEN_PARAM
 from balancer_plant.timebase import seconds_to_ns
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
@@ -66,10 +68,11 @@ class ControllerNode(Node):
         self.rejected = 0
         """Setpoints and trajectories refused on arrival (reported by ~/reference_status)."""
         self.rejections = Rejections(self)
-        self.table = ParameterTable(self, control_params(default_controller),
+        self.table = ParameterTable(self, [*control_params(default_controller), RUN_TOKEN_PARAM],
                                     rejections=self.rejections, check=self._check,
                                     on_change=self._changed)
         p = self.table
+        self.run_token = RunToken(self, self.rejections, str(p['run_token']))
         self.stage = ControlSpec.from_values(p.values).build()
         self.model = self.stage.controller.model
         self.period = float(p['control_period'])
@@ -82,8 +85,8 @@ class ControllerNode(Node):
         self.state_pub = self.create_publisher(ControllerState, CONTROLLER_STATE, STREAM_QOS)
         self.reference_pub = self.create_publisher(JointStateMsg, JOINT_STATES_REFERENCE,
                                                    STREAM_QOS)
-        self.create_subscription(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
-                                 STREAM_QOS)
+        self.run_token.subscribe(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
+                                 STREAM_QOS, 'joint_states/estimated')
         self.publishers_watch = PublisherWatch(self, self.rejections,
                                                {JOINT_STATES_ESTIMATED: 'estimate'})
         self.create_subscription(BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint,
@@ -197,12 +200,13 @@ class ControllerNode(Node):
                                    'watchdog trips (real time)')
             return
         reference = self.reference
-        self.reference_pub.publish(joint_state(ns, JOINT_NAMES[1:], (reference.q2,),
-                                               (reference.q2_dot,)))
-        self.state_pub.publish(self._state(message, estimate, output.torque, k))
+        self.reference_pub.publish(self.run_token.mark(joint_state(
+            ns, JOINT_NAMES[1:], (reference.q2,), (reference.q2_dot,))))
+        self.state_pub.publish(self.run_token.mark(self._state(message, estimate,
+                                                               output.torque, k)))
         command = HipCommand(mode=self.mode, value=float(output.command), step=k)
         command.header.stamp = message.header.stamp
-        self.command_pub.publish(command)
+        self.command_pub.publish(self.run_token.mark(command))
 
     def _state(self, message: JointStateMsg, estimate: JointState, torque: float,
                k: int) -> ControllerState:

@@ -23,7 +23,9 @@ from balancer_plant.ros.conversions import joint_state, read_joint_state
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import ParameterTable
 from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.run_token import RunToken
 from balancer_plant.ros.spin import run_node
+from balancer_plant.run_token import RUN_TOKEN_PARAM
 from balancer_plant.topics import (
     JOINT_NAMES,
     JOINT_STATES,
@@ -35,6 +37,7 @@ PARAMS: list[Param] = [
     *SENSOR_PARAMS,
     Param('publish_measured', False, '', 'also publish the encoder readings alone on '
           '/joint_states/measured (they are the positions of /joint_states/estimated)'),
+    RUN_TOKEN_PARAM,
 ]
 """The sensor stage's parameters, then the node's own."""
 
@@ -46,13 +49,15 @@ class SensorNode(Node):
         super().__init__(name, **kwargs)  # type: ignore[arg-type]
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
+        self.run_token = RunToken(self, self.rejections, str(self.table['run_token']))
         self.stage = SensorSpec.from_values(self.table.values).build()
         self.measured_pub = (self.create_publisher(JointStateMsg, JOINT_STATES_MEASURED,
                                                    STREAM_QOS)
                              if self.table['publish_measured'] else None)
         self.estimated_pub = self.create_publisher(JointStateMsg, JOINT_STATES_ESTIMATED,
                                                    STREAM_QOS)
-        self.create_subscription(JointStateMsg, JOINT_STATES, self._on_state, STREAM_QOS)
+        self.run_token.subscribe(JointStateMsg, JOINT_STATES, self._on_state, STREAM_QOS,
+                                 'joint_states')
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:
@@ -73,10 +78,10 @@ class SensorNode(Node):
         ns = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
         estimate = sample.estimate
         if self.measured_pub is not None:
-            self.measured_pub.publish(joint_state(ns, JOINT_NAMES,
-                                                  (sample.q1_measured, sample.q2_measured)))
-        self.estimated_pub.publish(joint_state(ns, JOINT_NAMES, (estimate.q1, estimate.q2),
-                                               (estimate.q1_dot, estimate.q2_dot)))
+            self.measured_pub.publish(self.run_token.mark(joint_state(
+                ns, JOINT_NAMES, (sample.q1_measured, sample.q2_measured))))
+        self.estimated_pub.publish(self.run_token.mark(joint_state(
+            ns, JOINT_NAMES, (estimate.q1, estimate.q2), (estimate.q1_dot, estimate.q2_dot))))
 
 
 def main(argv: list[str] | None = None) -> int:

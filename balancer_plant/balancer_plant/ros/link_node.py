@@ -29,7 +29,9 @@ from balancer_plant.ros.conversions import stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import ParameterTable
 from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.run_token import RunToken
 from balancer_plant.ros.spin import run_node
+from balancer_plant.run_token import RUN_TOKEN_PARAM
 from balancer_plant.topics import CLOCK, HIP_COMMAND
 
 LINK_INPUT = '/link/hip_command'
@@ -42,6 +44,7 @@ PARAMS = [
           minimum=0.0, maximum=1.0),
     Param('seed', 0, '1', 'seed of the loss draws (the same seed loses the same commands)',
           minimum=0, maximum=2**31 - 1),
+    RUN_TOKEN_PARAM,
 ]
 
 
@@ -58,8 +61,8 @@ class LinkNode(Node):
         self.now = 0
         """The plant's latest /clock (ns of sim time)."""
         self.command_pub = self.create_publisher(HipCommand, HIP_COMMAND, STREAM_QOS)
-        self.input = self.create_subscription(HipCommand, LINK_INPUT, self._on_command,
-                                              STREAM_QOS)
+        self.input = RunToken(self, self.rejections, str(p['run_token'])).subscribe(
+            HipCommand, LINK_INPUT, self._on_command, STREAM_QOS, 'link/hip_command')
         self.create_subscription(Clock, CLOCK, self._on_clock, STREAM_QOS)
         self.create_service(Trigger, '~/status', self._on_status)
 

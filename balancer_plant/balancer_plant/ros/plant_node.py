@@ -40,7 +40,9 @@ from balancer_plant.ros.conversions import joint_state, stamp, stamp_to_ns
 from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
 from balancer_plant.ros.parameters import ParameterTable
 from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.run_token import RunToken
 from balancer_plant.ros.spin import run_node
+from balancer_plant.run_token import RUN_TOKEN_PARAM
 from balancer_plant.topics import (
     CLOCK,
     HIP_COMMAND,
@@ -86,6 +88,7 @@ PARAMS: list[Param] = [
     Param('command_window', STEP_WINDOW, '1', 'a command for a step more than this many steps '
           'behind the plant\'s (or for a step ahead of it) is refused and dropped', minimum=1,
           maximum=1_000_000),
+    RUN_TOKEN_PARAM,
     *PLANT_PARAMS,
 ]
 """The node's own parameters (how it steps and reports), then those of its plant stage."""
@@ -99,6 +102,7 @@ class PlantNode(Node):
         self.rejections = Rejections(self)
         self.table = ParameterTable(self, PARAMS, rejections=self.rejections, check=self._check)
         p = self.table
+        self.run_token = RunToken(self, self.rejections, str(p['run_token']))
         spec = PlantSpec.from_values(p.values)
         self.stage = spec.build()
         self.model = self.stage.model
@@ -128,9 +132,10 @@ class PlantNode(Node):
         self.joint_pub = self.create_publisher(JointStateMsg, JOINT_STATES, STREAM_QOS)
         self.status_pub = self.create_publisher(PlantStatus, PLANT_STATUS, STREAM_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, ROBOT_MARKERS, 10)
-        self.create_subscription(HipCommand, HIP_COMMAND, self._on_command, STREAM_QOS)
-        self.create_subscription(JointStateMsg, JOINT_STATES_REFERENCE, self._on_reference,
-                                 STREAM_QOS)
+        self.run_token.subscribe(HipCommand, HIP_COMMAND, self._on_command, STREAM_QOS,
+                                 'hip_command')
+        self.run_token.subscribe(JointStateMsg, JOINT_STATES_REFERENCE, self._on_reference,
+                                 STREAM_QOS, 'joint_states/reference')
         self.create_service(Trigger, '~/start', self._on_start)
         self.publishers_watch = PublisherWatch(self, self.rejections, {
             HIP_COMMAND: 'hip_command', JOINT_STATES: 'joint_states'})
@@ -193,8 +198,8 @@ class PlantNode(Node):
             return
         if self.k % int(self.table['clock_every']) == 0:
             self.clock_pub.publish(Clock(clock=stamp(ns)))
-        self.joint_pub.publish(joint_state(ns, JOINT_NAMES, state[:2], state[2:],
-                                           (0.0, self._applied)))
+        self.joint_pub.publish(self.run_token.mark(joint_state(
+            ns, JOINT_NAMES, state[:2], state[2:], (0.0, self._applied))))
         if self.k % int(self.table['marker_every']) == 0:
             self.marker_pub.publish(robot_markers(self.model, state, stamp(ns)))
         self.waiting_since = now = time.monotonic()
@@ -301,7 +306,7 @@ class PlantNode(Node):
             missing_commands=self.missing, fault=fault, safe_state=self.stage.switched_off,
             safe_state_reason=self._safe_reason, command_latencies=self.latency.take())
         message.header.stamp = stamp(ns)
-        return message
+        return self.run_token.mark(message)
 
     # --- the bounded wait -----------------------------------------------------------------
     def _watch(self) -> None:

@@ -1,0 +1,104 @@
+"""A stranger flooding the graph with input every node refuses, as fast as one Python process can.
+
+``python flooder.py SECONDS KIND [TOPIC ...]`` publishes round robin on the topics (default:
+every one the test floods) until SECONDS of wall time have passed, then prints the numbers sent
+as JSON. KIND ``refused``: /hip_command 1e300 N m for step 2^63 (refused by the plant),
+/joint_states/estimated and /joint_states without joints (refused by the controller and the
+sensors), /balance_setpoint of NaN (refused by the controller). KIND ``plausible``: what only the
+run token tells from the graph's own: /hip_command 5 N m and /joint_states/estimated 1 rad off
+the upright (q1) for every step in turn, 0 to 3000. Used by test_flood.py (issue 14).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from typing import Any
+
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from balancer_msgs.msg import BalanceSetpoint, HipCommand
+from balancer_plant.ros.qos import SCHEDULE_QOS, STREAM_QOS
+
+TOPICS = ('/hip_command', '/joint_states/estimated', '/balance_setpoint', '/joint_states')
+
+
+STEPS = 3001
+"""Steps of the plausible messages (cycled): 3 s at 1 kHz."""
+
+
+def refused(topic: str) -> Any:
+    """A message on ``topic`` that its reader refuses."""
+    if topic == '/hip_command':
+        return HipCommand(mode=0, value=1e300, step=2**63)
+    if topic == '/balance_setpoint':
+        return BalanceSetpoint(q2=math.nan)
+    return JointState()  # no joints
+
+
+def plausible(topic: str, k: int) -> Any:
+    """A well-formed message on ``topic`` for step ``k`` (1 ms steps) that would upset the run."""
+    if topic == '/hip_command':
+        message: Any = HipCommand(mode=0, value=5.0, step=k)
+    else:
+        message = JointState(name=['foot', 'hip'], position=[math.pi / 2 + 1.0, 0.0],
+                             velocity=[0.0, 0.0])
+    message.header.stamp.sec, message.header.stamp.nanosec = divmod(k * 1_000_000, 10**9)
+    return message
+
+
+REJOIN = 2.0
+"""Seconds after which a flooder no reader has matched leaves the domain and joins it again: on
+these loaded machines a participant that floods from its start is now and then never discovered
+(LOCALHOST discovery); a new participant announces itself afresh."""
+
+
+def main(argv: list[str]) -> int:
+    """Flood until the time is up; print the counts."""
+    seconds, kind = float(argv[1]), argv[2]
+    topics = argv[3:] or list(TOPICS)
+    sent = dict.fromkeys(topics, 0)
+    matched = dict.fromkeys(topics, 0)
+    print('flooding', flush=True)
+    end = time.monotonic() + seconds
+    while True:
+        rclpy.init()
+        node = Node('flooder')
+        publishers = [(node.create_publisher(type(refused(topic)), topic,
+                                             SCHEDULE_QOS if topic == '/balance_setpoint'
+                                             else STREAM_QOS), refused(topic), topic)
+                      for topic in topics]
+        flood(publishers, sent, matched, kind, min(end, time.monotonic() + REJOIN))
+        if not any(matched.values()) and time.monotonic() < end:
+            node.destroy_node()  # type: ignore[no-untyped-call]
+            rclpy.try_shutdown()  # type: ignore[attr-defined]
+            continue
+        flood(publishers, sent, matched, kind, end)
+        break
+    print(json.dumps({'sent': sent, 'readers': matched}), flush=True)
+    node.destroy_node()  # type: ignore[no-untyped-call]
+    rclpy.try_shutdown()  # type: ignore[attr-defined]
+    return 0
+
+
+def flood(publishers: list[tuple[Any, Any, str]], sent: dict[str, int], matched: dict[str, int],
+          kind: str, end: float) -> None:
+    """Publish until ``end`` (monotonic s); count what was sent and the readers matched."""
+    k = 0
+    while time.monotonic() < end:
+        k = (k + 1) % STEPS
+        for publisher, message, topic in publishers:
+            publisher.publish(message if kind == 'refused' else plausible(topic, k))
+            sent[topic] += 1
+        if k % 128 == 0:  # let discovery in (a new reader must be matched): about 1 % of the time
+            time.sleep(1e-3)
+            for publisher, _, topic in publishers:
+                matched[topic] = max(matched[topic], publisher.get_subscription_count())
+
+
+if __name__ == '__main__':
+    raise SystemExit(main(sys.argv))

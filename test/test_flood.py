@@ -1,0 +1,81 @@
+"""A stranger on the graph's domain (issue 14): a flood of refused input cannot stall lockstep
+(item 4), and plausible messages without the run token are refused (item 1). The stranger
+publishes for 10 s as fast as one Python process can, from before the plant's first step (the
+graph's nodes exist, the plant waits for its start); the run's metrics equal those of the same
+run without it, and the refusals were said."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+FLOODER = Path(__file__).with_name('flooder.py')
+FLOOD_SECONDS = 10.0
+RUN = ('straighten', '--duration', '0.5', '--single-process', '--quiet')
+READY = 'published 1 setpoint(s)'
+"""The reference node's log line: the graph's nodes exist, the plant has not stepped yet."""
+
+
+def bringup(folder: Path, kind: str = '', topics: tuple[str, ...] = ()
+            ) -> tuple[dict[str, object], str, dict[str, dict[str, int]]]:
+    """The metrics, the output and the flooder's counts of a short lockstep run (flooded with
+    ``kind`` on ``topics`` from READY on, if given)."""
+    folder.mkdir()
+    process = subprocess.Popen(
+        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', *RUN,
+         '--bag', str(folder / 'bag'), '--json', str(folder / 'm.json')],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=folder)
+    flooder = None
+    seen = []
+    try:
+        assert process.stderr is not None
+        if kind:
+            for line in process.stderr:
+                seen.append(line)
+                if READY in line:
+                    break
+            flooder = subprocess.Popen([sys.executable, '-P', str(FLOODER), str(FLOOD_SECONDS),
+                                        kind, *topics], stdout=subprocess.PIPE, text=True)
+        stdout, stderr = process.communicate(timeout=180)
+        sent: dict[str, dict[str, int]] = {}
+        if flooder is not None:  # the flood lasts its 10 s, however long the run took
+            sent = json.loads(flooder.communicate(timeout=FLOOD_SECONDS + 30)[0].splitlines()[-1])
+    finally:
+        for child in (process, flooder):
+            if child is not None and child.poll() is None:
+                child.kill()
+                child.wait()
+    output = stdout + ''.join(seen) + stderr
+    assert process.returncode == 0, output
+    metrics: dict[str, object] = json.loads((folder / 'm.json').read_text(encoding='utf-8'))
+    return metrics, output, sent
+
+
+@pytest.mark.parametrize(('kind', 'topics', 'refused'), [
+    pytest.param('plausible', ('/hip_command', '/joint_states/estimated'),
+                 ('plant/hip_command', 'controller/joint_states/estimated'),
+                 id='plausible-commands-and-estimates-without-the-token'),
+    pytest.param('refused', ('/hip_command', '/joint_states/estimated', '/joint_states'),
+                 ('plant/hip_command', 'controller/joint_states/estimated',
+                  'sensors/joint_states'), id='refused-input-on-every-per-step-topic'),
+])
+def test_a_strangers_flood_leaves_the_lockstep_result_unchanged(
+        tmp_path: Path, kind: str, topics: tuple[str, ...], refused: tuple[str, ...]) -> None:
+    clean, _, _ = bringup(tmp_path / 'clean')
+    flooded, output, sent = bringup(tmp_path / 'flooded', kind, topics)
+    assert flooded == clean
+    for topic in topics:
+        assert sent['readers'][topic] >= 1, sent  # the flood reached the graph
+        assert sent['sent'][topic] >= 10_000, sent
+    for name in refused:  # and it was refused for the token, at length, and said so
+        counts = re.findall(rf'rejected: {re.escape(name)} token at .* \[(\d+) in a row\]',
+                            output)
+        assert counts, (name, output[-3000:])
+        assert int(counts[0]) >= 256, counts
