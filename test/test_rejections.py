@@ -411,6 +411,23 @@ def test_a_bad_estimate_gets_no_command_and_the_controller_goes_on(
 
 
 @ros
+def test_a_second_estimate_for_a_stamp_that_disagrees_is_flagged_and_not_answered(
+        probe: Probe) -> None:
+    """Issue 14: a spoofed estimate (q1 1 rad off) for a stamp the controller has answered is
+    flagged at once and gets no command; the next valid one is answered as before."""
+    controller(probe)
+    commands = probe.listen('/hip_command', HipCommand)
+    probe.publish('/joint_states/estimated', estimate(0.0))
+    probe.wait_for(lambda: len(commands) == 1, 'the command for the estimate')
+    probe.publish('/joint_states/estimated', estimate(0.0, q1=TABLE1.balanced_q1(0.0) + 1.0))
+    (status,) = probe.rejections('controller/joint_states/estimated conflict')
+    assert 'a second estimate for stamp 0 ns disagrees with the one used' in status.message
+    probe.publish('/joint_states/estimated', estimate(0.001))
+    probe.wait_for(lambda: len(commands) == 2, 'the command for the next estimate')
+    assert [command.step for command in commands] == [0, 1]
+
+
+@ros
 def test_refusals_between_valid_inputs_are_reported_at_a_bounded_rate(probe: Probe) -> None:
     """Issue 14: a stranger's bad estimates between the graph's own end and start a streak each
     time; at most REPORT_BURST reports go out at once, the rest are counted (``unreported``) in a

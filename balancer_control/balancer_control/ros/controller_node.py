@@ -29,6 +29,7 @@ from trajectory_msgs.msg import JointTrajectory
 from balancer_control.balance_range import check_entry
 from balancer_control.control_stage import ControlStage
 from balancer_control.controllers.base import Controller, Reference
+from balancer_control.estimate_check import SameStampCheck
 from balancer_control.reference_schedule import Entry, ReferenceSchedule
 from balancer_control.registry import CONTROLLERS
 from balancer_control.ros.reference_messages import setpoint_entry, trajectory_entry
@@ -80,6 +81,8 @@ class ControllerNode(Node):
         self.mode = (HipCommand.MODE_VELOCITY if self.stage.actuator_path is not None
                      else HipCommand.MODE_TORQUE)
         self.q1_target = math.nan
+        self.estimates = SameStampCheck()
+        """The estimates used for the latest stamps: a second that differs is flagged."""
         self._warned: set[str] = set()
         self.command_pub = self.create_publisher(HipCommand, HIP_COMMAND, STREAM_QOS)
         self.state_pub = self.create_publisher(ControllerState, CONTROLLER_STATE, STREAM_QOS)
@@ -176,6 +179,12 @@ class ControllerNode(Node):
         if estimate is None:
             return
         ns = stamp_to_ns(message.header.stamp)
+        conflict = self.estimates.conflict(ns, estimate)
+        if conflict:  # a spoofed estimate (with the token, or on a graph without one)
+            self.rejections.reject('joint_states/estimated conflict', conflict,
+                                   repeat_key='conflict',
+                                   kept='the estimate used first for this stamp; no second command')
+            return
         k = round(ns / self.period_ns)
         self.now = t = k * self.period
         sample = self.schedule.sample(t)
