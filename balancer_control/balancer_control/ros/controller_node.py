@@ -27,6 +27,7 @@ from trajectory_msgs.msg import JointTrajectory
 from balancer_control.balance_range import check_entry
 from balancer_control.control_stage import ControlStage
 from balancer_control.controllers.base import Controller, Reference
+from balancer_control.estimate_check import SameStampCheck
 from balancer_control.reference_schedule import Entry, ReferenceSchedule
 from balancer_control.registry import CONTROLLERS
 from balancer_control.ros.reference_messages import setpoint_entry, trajectory_entry
@@ -39,8 +40,10 @@ from balancer_plant.parameters import Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
 from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
-from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS, subscribe_schedule
+from balancer_plant.ros.qos import STREAM_QOS, subscribe_schedule
+from balancer_plant.ros.run_token import RunToken
 from balancer_plant.ros.spin import run_node
+from balancer_plant.run_token import RUN_TOKEN_PARAM
 from balancer_plant.timebase import seconds_to_ns
 from balancer_plant.topics import (
     BALANCE_SETPOINT,
@@ -65,10 +68,11 @@ class ControllerNode(Node):
         self.rejected = 0
         """Setpoints and trajectories refused on arrival (reported by ~/reference_status)."""
         self.rejections = Rejections(self)
-        self.table = ParameterTable(self, control_params(default_controller),
+        self.table = ParameterTable(self, [*control_params(default_controller), RUN_TOKEN_PARAM],
                                     rejections=self.rejections, check=self._check,
                                     on_change=self._changed)
         p = self.table
+        self.run_token = RunToken(self, self.rejections, str(p['run_token']))
         self.stage = ControlSpec.from_values(p.values).build()
         self.model = self.stage.controller.model
         self.period = float(p['control_period'])
@@ -76,13 +80,15 @@ class ControllerNode(Node):
         self.mode = (HipCommand.MODE_VELOCITY if self.stage.actuator_path is not None
                      else HipCommand.MODE_TORQUE)
         self.q1_target = math.nan
+        self.estimates = SameStampCheck()
+        """The estimates used for the latest stamps: a second that differs is flagged."""
         self._warned: set[str] = set()
         self.command_pub = self.create_publisher(HipCommand, HIP_COMMAND, STREAM_QOS)
         self.state_pub = self.create_publisher(ControllerState, CONTROLLER_STATE, STREAM_QOS)
         self.reference_pub = self.create_publisher(JointStateMsg, JOINT_STATES_REFERENCE,
                                                    STREAM_QOS)
-        self.create_subscription(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
-                                 LATEST_QOS)
+        self.run_token.subscribe(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
+                                 STREAM_QOS, 'joint_states/estimated')
         self.publishers_watch = PublisherWatch(self, self.rejections,
                                                {JOINT_STATES_ESTIMATED: 'estimate'})
         subscribe_schedule(self, BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint)
@@ -129,7 +135,8 @@ class ControllerNode(Node):
             check_entry(self._build(self.table.values), entry)
         except BalancerError as error:
             self.rejected += 1
-            self.rejections.reject(input_name, str(error), value=value, kept=self._kept())
+            self.rejections.reject(input_name, str(error), repeat_key=str(error), value=value,
+                                   kept=self._kept())
             return
         self.schedule.add(entry)
 
@@ -163,7 +170,16 @@ class ControllerNode(Node):
 
     # --- one control step -----------------------------------------------------------------
     def _on_estimate(self, message: JointStateMsg) -> None:
+        estimate = self._read_estimate(message)  # first: a refused one changes nothing
+        if estimate is None:
+            return
         ns = stamp_to_ns(message.header.stamp)
+        conflict = self.estimates.conflict(ns, estimate)
+        if conflict:  # a spoofed estimate (with the token, or on a graph without one)
+            self.rejections.reject('joint_states/estimated conflict', conflict,
+                                   repeat_key='conflict',
+                                   kept='the estimate used first for this stamp; no second command')
+            return
         k = round(ns / self.period_ns)
         self.now = t = k * self.period
         sample = self.schedule.sample(t)
@@ -179,9 +195,6 @@ class ControllerNode(Node):
                 self._refuse_due(t, error)
             if self.reference is None:
                 return
-        estimate = self._read_estimate(message)
-        if estimate is None:
-            return
         try:
             output = self.stage.step(estimate)
         except BalancerError as error:  # e.g. Grizzle's law at its singularity
@@ -191,12 +204,13 @@ class ControllerNode(Node):
                                    'watchdog trips (real time)')
             return
         reference = self.reference
-        self.reference_pub.publish(joint_state(ns, JOINT_NAMES[1:], (reference.q2,),
-                                               (reference.q2_dot,)))
-        self.state_pub.publish(self._state(message, estimate, output.torque, k))
+        self.reference_pub.publish(self.run_token.mark(joint_state(
+            ns, JOINT_NAMES[1:], (reference.q2,), (reference.q2_dot,))))
+        self.state_pub.publish(self.run_token.mark(self._state(message, estimate,
+                                                               output.torque, k)))
         command = HipCommand(mode=self.mode, value=float(output.command), step=k)
         command.header.stamp = message.header.stamp
-        self.command_pub.publish(command)
+        self.command_pub.publish(self.run_token.mark(command))
 
     def _state(self, message: JointStateMsg, estimate: JointState, torque: float,
                k: int) -> ControllerState:

@@ -29,11 +29,11 @@ receives them, so the first lockstep step cannot be lost to a discovery race und
 LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""A state reader of the loop (the sensors' /joint_states, the controller's estimate): only the
-newest unread message. In lockstep there is never more than one outstanding, so nothing changes;
-in real time a node that fell behind answers the present step instead of working through a queue
-of stale ones (measured before: the queue grew to a 0.6 s command latency in separate processes
-under load and the robot fell). The recorder and the plant's command reader keep deep queues."""
+"""Only the newest unread message (the plant's /recorder/progress reader). The sensors' and the
+controller's state readers keep STREAM_QOS's deep queue instead: a keep-last-1 reader lets a
+stranger's flood push the graph's own message out before the run-token check sees it (lockstep
+then stalls, tested in test_flood.py), at the price of a queue of stale states in real time on a
+loaded machine (measured: up to 0.6 s of command latency in separate processes)."""
 SCHEDULE_QOS = STREAM_QOS
 """Setpoints and trajectories as the balancer's nodes publish them: published ahead of time and
 kept (transient local, the last 1000) for subscribers that join later: the per-step profile."""
