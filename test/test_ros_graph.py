@@ -405,7 +405,8 @@ def test_a_params_file_of_the_wrong_type_is_bad_input_and_an_integer_a_double(
     refused = run_bringup('straighten', '--duration', '0.05', '--no-bag', '--params', str(bad),
                           *layout, cwd=tmp_path)
     assert refused.returncode == 2, refused.stderr
-    assert 'angular_momentum.pole (1/s) must be a double' in refused.stderr
+    # refused before any node starts (the bringup checks --params against the nodes' tables)
+    assert "controller: angular_momentum.pole must be a number (1/s), got 'fast'" in refused.stderr
     assert 'Traceback' not in refused.stderr
     if layout:  # one run is enough for the accepted integer
         good = tmp_path / 'good.yaml'

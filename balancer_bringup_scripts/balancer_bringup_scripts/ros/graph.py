@@ -79,9 +79,12 @@ ANSWER_TIMEOUT = 2.0
 """How long (s) a status request may go unanswered before it is asked again."""
 
 
-DISCOVERY_WAIT = 0.5
+DISCOVERY_WAIT = 2.0
 """How long (s) the bringup looks for another graph on its ROS domain before starting its nodes
-(DDS discovery on loopback takes tens of ms); a graph found later is caught at connect."""
+(DDS discovery on loopback takes tens of ms when idle; 0.5 s missed a running graph on a loaded
+machine); a graph found later is caught at connect."""
+CONNECT_SETTLE = 0.5
+"""How long (s) the bringup goes on counting plants once its graph has connected."""
 
 
 class GraphError(BalancerError):
@@ -275,9 +278,17 @@ class Graph:
             return all(node.count_subscribers(topic) >= count and node.count_publishers(topic)
                        for topic, count in needed.items())
         self.wait_for(matched, CONNECT_TIMEOUT, 'the graph to connect')
-        foreign = self.foreign_graph(1)  # one started meanwhile: refuse before the first step
-        if foreign:
-            raise GraphError(foreign)
+        # Another graph started meanwhile (or missed by check_domain): refuse before the first
+        # step. matched() may hold on the other graph's endpoints before this graph's plant is
+        # discovered, so count for CONNECT_SETTLE more.
+        found: list[str] = []
+
+        def foreign_or_waited(until: float = time.monotonic() + CONNECT_SETTLE) -> bool:
+            found.append(self.foreign_graph(1))
+            return bool(found[-1]) or time.monotonic() > until
+        self.wait_for(foreign_or_waited, CONNECT_SETTLE + CONNECT_TIMEOUT, 'discovery')
+        if found[-1]:
+            raise GraphError(found[-1])
         entries = profile_entries(self.scenario.command,
                                   float(self.params[REFERENCE]['sine_spacing']))
         setpoints = sum(isinstance(e, Setpoint) for e in entries)
