@@ -39,8 +39,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     """The ``robustness`` subcommand of balancer-sim."""
     parser = sub.add_parser(
         'robustness', help='robustness benchmark of the controllers (Dask; docs/robustness.md)',
-        description='Sweep every axis (model error, delay, loss, encoders, basin of '
-                    'attraction, target, pole) for each controller and scenario, refine each '
+        description='Sweep every axis (model error, measurement and torque noise, torque lag, '
+                    'delay, loss, encoders, basin of attraction, target, pole) for each '
+                    'controller and scenario, refine each '
                     'boundary by bisection, print the score table, write runs.csv, heatmaps '
                     f'and JSON. "Balanced": no fall, steady-state errors within '
                     f'{BALANCE_BAND_DEG:g} deg (docs/robustness.md).')
