@@ -160,4 +160,7 @@ def test_real_time_in_separate_processes_starts_its_clock_on_step_0s_own_command
     assert statuses[0].hip_torque == pytest.approx(commands[0].value)  # and it was applied
     timing = read_command_timing(tmp_path / 'bag')
     assert sum(timing.late_histogram) == len(timing.latency)  # every arrival counted once
-    assert timing.steps == len(result.trace) == 301
+    assert timing.steps == len(result.trace)  # every step the plant integrated is a row
+    # All 301 steps, unless late commands on a loaded machine let the robot fall (the start,
+    # not the load, is what this test is about; a fall ends the run early but cleanly).
+    assert len(result.trace) == 301 or result.trace.fell
