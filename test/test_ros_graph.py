@@ -30,8 +30,7 @@ from balancer_bringup_scripts.ros.graph import RECORDER_WINDOW, Graph, describe,
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import SERIES, Trace
-from balancer_control.ros.controller_node import ControllerNode
-from balancer_control.stage_specs import control_params
+from balancer_control.ros.controller_node import ControllerNode, node_params
 from balancer_msgs.srv import ControllerStatus
 from balancer_plant.noise import MeasurementNoise, TorqueNoise
 from balancer_plant.ros.plant_node import PlantNode
@@ -526,7 +525,7 @@ NODE_MODULES = {'plant': ('balancer_plant.ros.plant_node', 'PARAMS'),
 def test_every_nodes_help_lists_its_parameters_with_units_and_defaults(name: str) -> None:
     if name == 'controller':
         module = 'balancer_control.ros.controller_node'
-        params = control_params('angular_momentum')
+        params = node_params('angular_momentum')
     else:
         module, table = NODE_MODULES[name]
         params = getattr(__import__(module, fromlist=[table]), table)

@@ -53,8 +53,9 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
         'command_watchdog': float(imperfect.command_watchdog),
         **specs.plant.values(),
     }
-    sensors: dict[str, Any] = specs.sensors.values()
-    controller: dict[str, Any] = specs.control.values()
+    latest = {'latest_only': True} if mode == 'realtime' else {}  # fresh states over a queue
+    sensors: dict[str, Any] = {**specs.sensors.values(), **latest}
+    controller: dict[str, Any] = {**specs.control.values(), **latest}
     reference = {'initial': float(scenario.command.initial),
                  'segments': segments_json(scenario.command),
                  'sine_spacing': float(sine_spacing)}

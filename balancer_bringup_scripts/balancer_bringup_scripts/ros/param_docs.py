@@ -13,8 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from balancer_bringup_scripts.ros import reference_node
-from balancer_control.ros import sensor_node
-from balancer_control.stage_specs import control_params
+from balancer_control.ros import controller_node, sensor_node
 from balancer_plant.parameters import Param, markdown_table
 from balancer_plant.ros import link_node, plant_node
 
@@ -23,7 +22,7 @@ def node_parameters(controller: str = 'angular_momentum') -> dict[str, list[Para
     """Every node's parameters, by node name (the controller node's with ``controller`` as the
     default law): what the docs list and what the bringup checks ``--params`` against."""
     return {'plant': list(plant_node.PARAMS), 'sensors': list(sensor_node.PARAMS),
-            'controller': control_params(controller),
+            'controller': controller_node.node_params(controller),
             'reference': list(reference_node.PARAMS), 'link': list(link_node.PARAMS)}
 
 

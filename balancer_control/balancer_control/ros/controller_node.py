@@ -36,11 +36,11 @@ from balancer_msgs.msg import BalanceSetpoint, ControllerState, HipCommand
 from balancer_msgs.srv import ControllerStatus
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.model import JointState
-from balancer_plant.parameters import Value
+from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
 from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
-from balancer_plant.ros.qos import STREAM_QOS, subscribe_schedule
+from balancer_plant.ros.qos import LATEST_ONLY, STREAM_QOS, state_qos, subscribe_schedule
 from balancer_plant.ros.run_token import RunToken
 from balancer_plant.ros.spin import run_node
 from balancer_plant.run_token import RUN_TOKEN_PARAM
@@ -56,6 +56,12 @@ from balancer_plant.topics import (
 )
 
 
+def node_params(default_controller: str = 'angular_momentum') -> list[Param]:
+    """The node's parameters: its control stage's (with ``default_controller`` as the law), then
+    the node's own."""
+    return [*control_params(default_controller), RUN_TOKEN_PARAM, LATEST_ONLY]
+
+
 class ControllerNode(Node):
     """Owns a ControlStage and a ReferenceSchedule; answers each estimate with one command."""
 
@@ -68,7 +74,7 @@ class ControllerNode(Node):
         self.rejected = 0
         """Setpoints and trajectories refused on arrival (reported by ~/reference_status)."""
         self.rejections = Rejections(self)
-        self.table = ParameterTable(self, [*control_params(default_controller), RUN_TOKEN_PARAM],
+        self.table = ParameterTable(self, node_params(default_controller),
                                     rejections=self.rejections, check=self._check,
                                     on_change=self._changed)
         p = self.table
@@ -88,7 +94,7 @@ class ControllerNode(Node):
         self.reference_pub = self.create_publisher(JointStateMsg, JOINT_STATES_REFERENCE,
                                                    STREAM_QOS)
         self.run_token.subscribe(JointStateMsg, JOINT_STATES_ESTIMATED, self._on_estimate,
-                                 STREAM_QOS, 'joint_states/estimated')
+                                 state_qos(bool(p['latest_only'])), 'joint_states/estimated')
         self.publishers_watch = PublisherWatch(self, self.rejections,
                                                {JOINT_STATES_ESTIMATED: 'estimate'})
         subscribe_schedule(self, BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint)
@@ -238,7 +244,7 @@ def main(argv: list[str] | None = None, default_controller: str = 'angular_momen
     def build(_: argparse.Namespace) -> Node:
         return ControllerNode(default_controller=default_controller)
     return run_node(build, f'The 2D balancer controller node (default law '
-                    f'{default_controller}).', argv, params=control_params(default_controller))
+                    f'{default_controller}).', argv, params=node_params(default_controller))
 
 
 def _preset(name: str) -> Callable[[], int]:

@@ -22,7 +22,7 @@ from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
-from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.qos import LATEST_ONLY, STREAM_QOS, state_qos
 from balancer_plant.ros.run_token import RunToken
 from balancer_plant.ros.spin import run_node
 from balancer_plant.run_token import RUN_TOKEN_PARAM
@@ -38,6 +38,7 @@ PARAMS: list[Param] = [
     Param('publish_measured', False, '', 'also publish the encoder readings alone on '
           '/joint_states/measured (they are the positions of /joint_states/estimated)'),
     RUN_TOKEN_PARAM,
+    LATEST_ONLY,
 ]
 """The sensor stage's parameters, then the node's own."""
 
@@ -56,8 +57,8 @@ class SensorNode(Node):
                              if self.table['publish_measured'] else None)
         self.estimated_pub = self.create_publisher(JointStateMsg, JOINT_STATES_ESTIMATED,
                                                    STREAM_QOS)
-        self.run_token.subscribe(JointStateMsg, JOINT_STATES, self._on_state, STREAM_QOS,
-                                 'joint_states')
+        self.run_token.subscribe(JointStateMsg, JOINT_STATES, self._on_state,
+                                 state_qos(bool(self.table['latest_only'])), 'joint_states')
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:

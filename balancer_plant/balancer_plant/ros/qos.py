@@ -13,6 +13,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from balancer_plant.copies import PairedCopies
+from balancer_plant.parameters import Param
 
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -29,11 +30,12 @@ receives them, so the first lockstep step cannot be lost to a discovery race und
 LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Only the newest unread message (the plant's /recorder/progress reader). The sensors' and the
-controller's state readers keep STREAM_QOS's deep queue instead: a keep-last-1 reader lets a
-stranger's flood push the graph's own message out before the run-token check sees it (lockstep
-then stalls, tested in test_flood.py), at the price of a queue of stale states in real time on a
-loaded machine (measured: up to 0.6 s of command latency in separate processes)."""
+"""Only the newest unread message: the plant's /recorder/progress reader, and in real time
+(``latest_only``) the sensors' and the controller's state readers, so that a node that fell behind
+answers the present step instead of working through a queue of stale ones (measured: commands up
+to 400 periods late and a fall in separate processes with the deep queue). In lockstep they keep
+STREAM_QOS's deep queue: a keep-last-1 reader lets a stranger's flood push the graph's own message
+out before the run-token check sees it (test_flood.py)."""
 SCHEDULE_QOS = STREAM_QOS
 """Setpoints and trajectories as the balancer's nodes publish them: published ahead of time and
 kept (transient local, the last 1000) for subscribers that join later: the per-step profile."""
@@ -43,6 +45,18 @@ SCHEDULE_LIVE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 """The second subscription of a reference topic: volatile, so that it matches a publisher with
 default QoS (reliable, volatile, keep last 10: ``ros2 topic pub``, rqt, Foxglove) as well as a
 transient-local one. DDS matches a transient-local reader only with transient-local writers."""
+LATEST_ONLY = Param('latest_only', False, '', 'read only the newest state (keep last 1), so a '
+                    'node that fell behind answers the present step (real time: the bringup sets '
+                    'it); false keeps a deep queue, which a stranger\'s flood cannot empty of '
+                    'the graph\'s own message (lockstep)')
+"""The sensor and controller nodes' choice of state reader: LATEST_QOS or STREAM_QOS."""
+
+
+def state_qos(latest_only: bool) -> QoSProfile:
+    """The QoS of a loop state reader (the sensors' /joint_states, the controller's estimate)."""
+    return LATEST_QOS if latest_only else STREAM_QOS
+
+
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
