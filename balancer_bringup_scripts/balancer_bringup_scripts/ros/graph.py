@@ -213,12 +213,13 @@ class Graph:
                         f'another ROS_DOMAIN_ID (0-101)')
         return ''
 
-    def check_domain(self, wait: float = DISCOVERY_WAIT) -> None:
-        """Refuse to start where another graph already runs: wait ``wait`` s for discovery."""
+    def check_domain(self, own: int = 0, wait: float = DISCOVERY_WAIT) -> None:
+        """Refuse to run where another graph runs: GraphError once more than ``own`` plants are
+        seen within ``wait`` s of discovery (0 before this graph's nodes start, 1 after)."""
         found: list[str] = []
 
         def seen_or_waited(until: float = time.monotonic() + wait) -> bool:
-            found.append(self.foreign_graph(0))
+            found.append(self.foreign_graph(own))
             return bool(found[-1]) or time.monotonic() > until
         self.wait_for(seen_or_waited, wait + CONNECT_TIMEOUT, 'discovery')
         if found and found[-1]:
@@ -281,14 +282,7 @@ class Graph:
         # Another graph started meanwhile (or missed by check_domain): refuse before the first
         # step. matched() may hold on the other graph's endpoints before this graph's plant is
         # discovered, so count for CONNECT_SETTLE more.
-        found: list[str] = []
-
-        def foreign_or_waited(until: float = time.monotonic() + CONNECT_SETTLE) -> bool:
-            found.append(self.foreign_graph(1))
-            return bool(found[-1]) or time.monotonic() > until
-        self.wait_for(foreign_or_waited, CONNECT_SETTLE + CONNECT_TIMEOUT, 'discovery')
-        if found[-1]:
-            raise GraphError(found[-1])
+        self.check_domain(own=1, wait=CONNECT_SETTLE)
         entries = profile_entries(self.scenario.command,
                                   float(self.params[REFERENCE]['sine_spacing']))
         setpoints = sum(isinstance(e, Setpoint) for e in entries)
