@@ -83,3 +83,23 @@ def test_a_strangers_flood_leaves_the_lockstep_result_unchanged(
                             output)
         assert counts, (name, output[-3000:])
         assert int(counts[0]) >= 256, counts
+
+
+def test_a_stranger_publishing_joint_states_is_no_second_graph(tmp_path: Path) -> None:
+    """A stranger that publishes /joint_states from before the bringup starts (CI saw it
+    refuse such a run as "another balancer graph"): the bringup recognises another graph by its
+    plant node, so this run goes ahead, and the stranger's messages are refused by the token."""
+    flooder = subprocess.Popen([sys.executable, '-P', str(FLOODER), '30', 'refused',
+                                '/joint_states'], stdout=subprocess.PIPE, text=True)
+    try:
+        assert flooder.stdout is not None
+        assert flooder.stdout.readline().strip() == 'flooding'
+        run = subprocess.run(
+            [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', *RUN,
+             '--no-bag'], capture_output=True, text=True, cwd=tmp_path, timeout=180, check=False)
+    finally:
+        flooder.kill()
+        flooder.wait()
+    assert 'another balancer graph' not in run.stderr, run.stderr
+    assert run.returncode == 0, run.stderr
+    assert 'no bag (--no-bag): 501 steps' in run.stdout, run.stdout

@@ -203,14 +203,21 @@ class Graph:
 
     def foreign_graph(self, own: int) -> str:
         """Why another balancer graph seems to share this ROS domain ('' if none): more than
-        ``own`` publishers of /joint_states or /plant_status, which only a plant publishes."""
-        for topic in (JOINT_STATES, PLANT_STATUS):
-            count = self.client_node.count_publishers(topic)
-            if count > own:
+        ``own`` plant nodes publishing /joint_states or /plant_status.
+
+        A graph is recognised by its plant node (its name and its topics), not by the topics
+        alone: a stranger that only publishes on our topics is no graph, and its messages are
+        refused by the run token (docs/security.md); refusing to run because of it would let
+        any publisher of /joint_states stop every bringup on the domain.
+        """
+        for topic in (PLANT_STATUS, JOINT_STATES):
+            plants = [info for info in self.client_node.get_publishers_info_by_topic(topic)
+                      if info.node_name == PLANT]
+            if len(plants) > own:
                 domain = os.environ.get('ROS_DOMAIN_ID', '0')
                 return (f'another balancer graph is running on ROS domain {domain} '
-                        f'({count} publishers of {topic}): stop it, or run this one with '
-                        f'another ROS_DOMAIN_ID (0-101)')
+                        f'({len(plants)} plant nodes publish {topic}): stop it, or run this one '
+                        f'with another ROS_DOMAIN_ID (0-101)')
         return ''
 
     def check_domain(self, own: int = 0, wait: float = DISCOVERY_WAIT) -> None:
