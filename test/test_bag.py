@@ -239,7 +239,7 @@ def test_export_csv_writes_one_flat_table_per_topic(bag: Path, trace: Trace,
     with (tmp_path / 'csv' / 'hip_command.csv').open() as stream:
         header = next(csv.reader(stream))
     assert header == ['timestamp_ns', 'header.stamp.sec', 'header.stamp.nanosec',
-                      'header.frame_id', 'mode', 'value', 'step']
+                      'header.frame_id', 'mode', 'value', 'step', 'q2_reference']
 
 
 def test_bag_info_lists_topics_counts_and_the_run(bag: Path, trace: Trace) -> None:

@@ -24,12 +24,14 @@ pytestmark = pytest.mark.ros
 
 HEADER = 'std_msgs/Header'
 FIELDS: dict[type[Any], dict[str, str]] = {
-    HipCommand: {'header': HEADER, 'mode': 'uint8', 'value': 'double', 'step': 'uint64'},
+    HipCommand: {'header': HEADER, 'mode': 'uint8', 'value': 'double', 'step': 'uint64',
+                 'q2_reference': 'double'},
     BalanceSetpoint: {'header': HEADER, 'q2': 'double'},
     ControllerState: {
         'header': HEADER, 'controller': 'string', 'angular_momentum': 'double',
         'angular_momentum_ref': 'double', 'com_x': 'double', 'com_x_rate': 'double',
-        'q1_target': 'double', 'q2_target': 'double', 'torque': 'double',
+        'q1_target': 'double', 'q2_target': 'double', 'q2_target_rate': 'double',
+        'torque': 'double',
         'gains': 'sequence<double>', 'gain_names': 'sequence<string>', 'step': 'uint64'},
     PlantStatus: {
         'header': HEADER, 'sim_time': 'double', 'step': 'uint64', 'motor_voltage': 'double',

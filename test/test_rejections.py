@@ -527,12 +527,11 @@ def test_a_bad_joint_state_is_refused_by_the_sensors_which_go_on(
         [(2, [TABLE1.balanced_q1(0.1), 0.1])]  # nothing for the bad one; the valid one exact
 
 
-def plant_step(probe: Probe, states: list[Any], k: int, value: float, mode: int = 0) -> None:
-    """Answer the plant's step k (once its state is out) with a reference and a command."""
+def plant_step(probe: Probe, states: list[Any], k: int, value: float, mode: int = 0,
+               q2_reference: float = 0.0) -> None:
+    """Answer the plant's step k (once its state is out) with a command."""
     probe.wait_for(lambda: len(states) > k, f'the plant state of step {k}')
-    ns = k * 1_000_000
-    probe.publish('/joint_states/reference', joint_state(ns, ('hip',), (0.0,), (0.0,)))
-    command = HipCommand(mode=mode, value=value, step=k)
+    command = HipCommand(mode=mode, value=value, step=k, q2_reference=q2_reference)
     command.header.stamp = states[k].header.stamp
     probe.publish('/hip_command', command)
 
@@ -556,23 +555,19 @@ def test_a_non_finite_command_is_refused_and_the_previous_one_held(probe: Probe)
 
 
 @ros
-def test_a_malformed_reference_is_ignored_and_the_plant_steps_on(probe: Probe) -> None:
-    """A /joint_states/reference naming 'hip' without a position (or a NaN one) does not count
-    as the step's reference: the step waits for a valid one, and the plant stays up."""
+def test_the_plant_reports_the_balanced_q1_of_the_commands_reference(probe: Probe) -> None:
+    """PlantStatus.q1_reference is the true robot's balanced q1 of the q2d each command carries;
+    a non-finite q2d changes nothing, and the plant steps on through it."""
     probe.add(PlantNode)
     states = probe.listen('/joint_states', JointStateMsg)
     reports = probe.listen('/plant_status', PlantStatus)
     assert probe.trigger('/plant/start').success
-    probe.wait_for(lambda: bool(states), 'the plant state of step 0')
-    probe.publish('/joint_states/reference', joint_state(0, ('foot', 'hip'), (0.0,)))
-    probe.publish('/joint_states/reference', joint_state(0, ('hip',), (math.nan,)))
-    command = HipCommand(mode=0, value=0.3, step=0)
-    command.header.stamp = states[0].header.stamp
-    probe.publish('/hip_command', command)
-    plant_step(probe, states, 0, 0.3)  # the valid reference completes step 0
-    probe.wait_for(lambda: len(reports) == 1, 'the status of step 0')
-    assert reports[0].hip_torque == 0.3
-    assert reports[0].q1_reference == pytest.approx(RobotModel(TABLE1_SIMULATOR).balanced_q1(0.0))
+    true_robot = RobotModel(TABLE1_SIMULATOR)
+    for k, q2 in enumerate((0.3, math.nan, math.inf, -0.2)):
+        plant_step(probe, states, k, 0.0, q2_reference=q2)
+    probe.wait_for(lambda: len(reports) == 4, 'the status of every step')
+    q1 = [report.q1_reference for report in reports]
+    assert q1 == [true_robot.balanced_q1(0.3)] * 3 + [true_robot.balanced_q1(-0.2)]
 
 
 @ros

@@ -7,18 +7,17 @@ from balancer_plant.stepping import (
     LockstepStepper,
     RealtimeStepper,
     late_summary,
-    step_ns,
 )
 
 TS = 0.001
 
 
-def test_a_lockstep_step_needs_its_own_command_and_reference() -> None:
-    stepper = LockstepStepper(TS)
-    assert stepper.ready(3, 3, step_ns(3, TS))
-    assert not stepper.ready(3, 2, step_ns(3, TS))  # the previous step's command
-    assert not stepper.ready(3, 3, step_ns(2, TS))  # the previous step's reference
-    assert not stepper.ready(0, None, step_ns(0, TS))
+def test_a_lockstep_step_needs_its_own_command() -> None:
+    stepper = LockstepStepper()
+    assert stepper.ready(3, 3)
+    assert not stepper.ready(3, 2)  # the previous step's command
+    assert not stepper.ready(3, 4)  # a command for a step not yet published
+    assert not stepper.ready(0, None)
     stepper.published(10.0)
     assert not stepper.overdue(11.0, 1.0)
     assert stepper.overdue(11.5, 1.0)

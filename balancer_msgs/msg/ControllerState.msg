@@ -8,6 +8,7 @@ float64 com_x                # X, horizontal CoM position relative to the foot, 
 float64 com_x_rate           # time derivative of X (m/s)
 float64 q1_target            # balanced q1 of the commanded q2, eq (10) (rad)
 float64 q2_target            # commanded hip angle q2d (rad)
+float64 q2_target_rate       # its rate q2d' (rad/s), eq (24)
 float64 torque               # hip torque the control law asked for (N m)
 float64[] gains              # the controller's current gains, in the order of gain_names
 string[] gain_names          # names of the gains, e.g. [k_dd, k_d, k_l, k_x] (units per name)

@@ -7,3 +7,5 @@ std_msgs/Header header  # stamp: the sim time of the sample the command was comp
 uint8 mode              # MODE_TORQUE or MODE_VELOCITY
 float64 value           # the command: N m for MODE_TORQUE, rad/s for MODE_VELOCITY
 uint64 step             # index of the plant step this command answers (lockstep handshake)
+float64 q2_reference    # the hip angle q2d the controller steers to at this step (rad), for
+                        # the plant's status (the true robot's balanced q1 of it); 0 if unset

@@ -3,8 +3,8 @@
 Pure bookkeeping for the plant node (no rclpy, no clock of its own: the node passes the wall time
 in), so both disciplines are tested without a graph:
 
-- :class:`LockstepStepper`: step k is integrated once the /hip_command for step k and the
-  /joint_states/reference stamped t_k are in; a bounded wall-clock wait says what is missing.
+- :class:`LockstepStepper`: step k is integrated once the /hip_command for step k is in; a
+  bounded wall-clock wait says what is missing.
 - :class:`RealtimeStepper`: the loop is closed before the clock runs (step 0 is integrated in
   lockstep, on its own command, with the same bounded wait); from then on step k is due at
   ``start + k Ts`` on the wall clock and is integrated with the latest command. Every command is
@@ -36,8 +36,7 @@ def step_ns(k: int, period: float) -> int:
 class LockstepStepper:
     """The lockstep handshake of one step and its bounded wait."""
 
-    def __init__(self, period: float) -> None:
-        self.period = period
+    def __init__(self) -> None:
         self.waiting_since = 0.0
         """Wall time (s, monotonic) at which the present step's state was published."""
 
@@ -45,9 +44,9 @@ class LockstepStepper:
         """The present step's state left the plant at ``now``: its wait starts."""
         self.waiting_since = now
 
-    def ready(self, k: int, command_step: int | None, reference_ns: int) -> bool:
-        """Whether step k has its command and its reference."""
-        return command_step == k and reference_ns == step_ns(k, self.period)
+    def ready(self, k: int, command_step: int | None) -> bool:
+        """Whether step k has its command."""
+        return command_step == k
 
     def overdue(self, now: float, timeout: float) -> bool:
         """Whether the present step has waited longer than ``timeout`` s."""

@@ -22,7 +22,8 @@ only with publish_measured:=true (the readings are the positions of /joint_state
 JOINT_STATES_ESTIMATED = '/joint_states/estimated'
 """sensor_msgs/JointState: what the controller used: measured positions, estimated velocities."""
 JOINT_STATES_REFERENCE = '/joint_states/reference'
-"""sensor_msgs/JointState of the hip alone: commanded q2d (rad) and its rate (rad/s)."""
+"""sensor_msgs/JointState of the hip alone: commanded q2d (rad) and its rate (rad/s), for viewers:
+the controller publishes it only while something subscribes (/controller_state carries both)."""
 BALANCE_SETPOINT = '/balance_setpoint'
 """balancer_msgs/BalanceSetpoint: the commanded hip angle q2d (rad) from header.stamp on."""
 HIP_TRAJECTORY = '/hip_trajectory'
@@ -50,8 +51,8 @@ run more than that many steps ahead of it, so a stalled recorder loses nothing. 
 RECORDER_PROGRESS_EVERY = 50
 """Steps between two /recorder/progress messages."""
 
-STEP_TOPICS = (JOINT_STATES, JOINT_STATES_ESTIMATED, JOINT_STATES_REFERENCE, CONTROLLER_STATE,
-               HIP_COMMAND, PLANT_STATUS)
+STEP_TOPICS = (JOINT_STATES, JOINT_STATES_ESTIMATED, CONTROLLER_STATE, HIP_COMMAND,
+               PLANT_STATUS)
 """One message per step on each in lockstep: what the recorder must hold of every step."""
 PLANT_TOPICS = (JOINT_STATES, PLANT_STATUS)
 """One message per step on each in real time too (the other nodes may skip or lose steps)."""
@@ -60,7 +61,6 @@ TOPIC_TYPES: dict[str, str] = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     JOINT_STATES: 'sensor_msgs/msg/JointState',
     JOINT_STATES_ESTIMATED: 'sensor_msgs/msg/JointState',
-    JOINT_STATES_REFERENCE: 'sensor_msgs/msg/JointState',
     BALANCE_SETPOINT: 'balancer_msgs/msg/BalanceSetpoint',
     HIP_COMMAND: 'balancer_msgs/msg/HipCommand',
     CONTROLLER_STATE: 'balancer_msgs/msg/ControllerState',
@@ -72,6 +72,7 @@ TOPIC_TYPES: dict[str, str] = {
 GRAPH_TOPIC_TYPES: dict[str, str] = {
     **TOPIC_TYPES,
     JOINT_STATES_MEASURED: 'sensor_msgs/msg/JointState',
+    JOINT_STATES_REFERENCE: 'sensor_msgs/msg/JointState',
     HIP_TRAJECTORY: 'trajectory_msgs/msg/JointTrajectory',
     ROBOT_MARKERS: 'visualization_msgs/msg/MarkerArray',
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',

@@ -25,7 +25,6 @@ from balancer_plant.topics import (
     JOINT_NAMES,
     JOINT_STATES,
     JOINT_STATES_ESTIMATED,
-    JOINT_STATES_REFERENCE,
     PLANT_STATUS,
 )
 
@@ -67,15 +66,15 @@ JOINT_TOPICS: dict[str, JointColumns] = {
     JOINT_STATES: JointColumns(JOINT_NAMES, ('q1', 'q2'), ('q1_dot', 'q2_dot')),
     JOINT_STATES_ESTIMATED: JointColumns(JOINT_NAMES, ('q1_measured', 'q2_measured'),
                                          ('q1_dot_estimated', 'q2_dot_estimated')),
-    JOINT_STATES_REFERENCE: JointColumns(JOINT_NAMES[1:], ('q2_ref',), ('q2_ref_dot',)),
 }
-"""The JointState topics; the reference carries only the hip: q2d and its rate. The effort of
+"""The JointState topics. The effort of
 /joint_states (the hip torque applied over the period that ended at the stamp) is written but not
 read back: the torque over [t_k, t_k+1) is known only after the step, from /plant_status."""
 
 
 SCALAR_TOPICS: dict[str, tuple[tuple[str, str], ...]] = {
-    CONTROLLER_STATE: (('torque', 'torque'), ('q2_target', 'q2_ref')),
+    CONTROLLER_STATE: (('torque', 'torque'), ('q2_target', 'q2_ref'),
+                       ('q2_target_rate', 'q2_ref_dot')),
     PLANT_STATUS: (('sim_time', 't'), ('motor_voltage', 'voltage'), ('motor_current', 'current'),
                    ('servo_saturated', 'saturated'), ('hip_torque', 'hip_torque'),
                    ('q1_reference', 'q1_ref'), ('late_commands', 'late_commands'),

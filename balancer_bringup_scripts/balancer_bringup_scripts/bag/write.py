@@ -83,11 +83,13 @@ def row_messages(trace: Trace, store: Typestore) -> Iterator[tuple[str, int, obj
             yield topic, ns, make[topic](header=header, name=list(columns.joints), **arrays)
         yield BALANCE_SETPOINT, ns, make[BALANCE_SETPOINT](header=header, q2=rows['q2_ref'][k])
         yield HIP_COMMAND, ns, make[HIP_COMMAND](
-            header=header, mode=make[HIP_COMMAND].MODE_TORQUE, value=rows['torque'][k], step=k)
+            header=header, mode=make[HIP_COMMAND].MODE_TORQUE, value=rows['torque'][k], step=k,
+            q2_reference=rows['q2_ref'][k])
         yield CONTROLLER_STATE, ns, make[CONTROLLER_STATE](
             header=header, controller=trace.controller, angular_momentum=NOT_IN_TRACE,
             angular_momentum_ref=NOT_IN_TRACE, com_x=NOT_IN_TRACE, com_x_rate=NOT_IN_TRACE,
-            q1_target=rows['q1_ref'][k], q2_target=rows['q2_ref'][k], torque=rows['torque'][k],
+            q1_target=rows['q1_ref'][k], q2_target=rows['q2_ref'][k],
+            q2_target_rate=rows['q2_ref_dot'][k], torque=rows['torque'][k],
             gains=np.zeros(0), gain_names=[], step=k)
         yield PLANT_STATUS, ns, make[PLANT_STATUS](
             header=header, sim_time=t, step=k, motor_voltage=rows['voltage'][k],

@@ -53,7 +53,6 @@ from balancer_plant.topics import (
     HIP_COMMAND,
     JOINT_STATES,
     JOINT_STATES_ESTIMATED,
-    JOINT_STATES_REFERENCE,
     PLANT_STATUS,
     PLANT_TOPICS,
     STEP_TOPICS,
@@ -275,7 +274,7 @@ class Graph:
         node = self.client_node
         # Subscribers among the nodes; the recorder adds one (only to /plant_status without a bag).
         readers = {JOINT_STATES: 1, JOINT_STATES_ESTIMATED: 1, HIP_COMMAND: 1,
-                   JOINT_STATES_REFERENCE: 1, CONTROLLER_STATE: 0, PLANT_STATUS: 0}
+                   CONTROLLER_STATE: 0, PLANT_STATUS: 0}
         recording = self.recorder.writer is not None
         needed = {topic: count + (1 if recording or topic == PLANT_STATUS else 0)
                   for topic, count in readers.items()}

@@ -1,5 +1,10 @@
 """The controller node: estimate + reference schedule -> /hip_command, /controller_state.
 
+Per step it publishes the command (carrying the q2d it steers to, for the plant's status) and
+its state (q2d and its rate included); /joint_states/reference, the same q2d and rate as a
+JointState for viewers, goes out only while something subscribes to it: it is no per-step message
+of the graph (each one costs every node and the recorder time, docs/performance.md).
+
 One node class hosts the whole controller registry: the parameter ``controller`` picks the law
 (swappable while running) and every registered law's gains are parameters ``<name>.<gain>``.
 ``presets.<name>`` are the console scripts (``lqr_controller``, ...) that preset ``controller``.
@@ -210,11 +215,13 @@ class ControllerNode(Node):
                                    'watchdog trips (real time)')
             return
         reference = self.reference
-        self.reference_pub.publish(self.run_token.mark(joint_state(
-            ns, JOINT_NAMES[1:], (reference.q2,), (reference.q2_dot,))))
+        if self.reference_pub.get_subscription_count():  # for viewers only: not a step message
+            self.reference_pub.publish(self.run_token.mark(joint_state(
+                ns, JOINT_NAMES[1:], (reference.q2,), (reference.q2_dot,))))
         self.state_pub.publish(self.run_token.mark(self._state(message, estimate,
                                                                output.torque, k)))
-        command = HipCommand(mode=self.mode, value=float(output.command), step=k)
+        command = HipCommand(mode=self.mode, value=float(output.command), step=k,
+                             q2_reference=reference.q2)
         command.header.stamp = message.header.stamp
         self.command_pub.publish(self.run_token.mark(command))
 
@@ -228,7 +235,8 @@ class ControllerNode(Node):
             angular_momentum_ref=report.get('L_ref', model.balanced_angular_momentum(
                 reference.q2, reference.q2_dot)),
             com_x=model.com_x(estimate.q1, estimate.q2), com_x_rate=model.com_x_rate(estimate),
-            q1_target=self.q1_target, q2_target=reference.q2, torque=float(torque),
+            q1_target=self.q1_target, q2_target=reference.q2,
+            q2_target_rate=reference.q2_dot, torque=float(torque),
             gains=[float(v) for v in report.values()], gain_names=list(report), step=k)
         state.header.stamp = message.header.stamp
         return state

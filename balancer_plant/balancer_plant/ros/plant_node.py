@@ -1,7 +1,7 @@
 """The plant node: the true robot, actuator and delay as a PlantStage, stepped by /hip_command.
 
 Lockstep (default): publishes /clock and /joint_states of step k, then integrates step k only when
-the /hip_command (and /joint_states/reference) answering step k has arrived; a bounded wait names
+the /hip_command answering step k has arrived; a bounded wait names
 the missing input. Real-time: step 0 as in lockstep (the loop is closed before the clock runs,
 within the same bounded wait), then on the wall clock with the latest command, counting every
 command by how many periods late it came and the steps no command answered; a command watchdog
@@ -40,7 +40,7 @@ from balancer_plant.model import JointState, RobotModel
 from balancer_plant.parameters import Param, Value
 from balancer_plant.plant_spec import PLANT_PARAMS, PlantSpec
 from balancer_plant.plant_stage import PeriodRecord
-from balancer_plant.ros.conversions import joint_state, stamp, stamp_to_ns
+from balancer_plant.ros.conversions import joint_state, stamp
 from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
 from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS
@@ -51,10 +51,8 @@ from balancer_plant.stepping import LockstepStepper, RealtimeStepper, late_summa
 from balancer_plant.topics import (
     CLOCK,
     HIP_COMMAND,
-    HIP_JOINT,
     JOINT_NAMES,
     JOINT_STATES,
-    JOINT_STATES_REFERENCE,
     PLANT_STATUS,
     RECORDER_PROGRESS,
     ROBOT_MARKERS,
@@ -130,7 +128,6 @@ class PlantNode(Node):
         self.k = 0
         self.phase = 'waiting'
         self.command: HipCommand | None = None
-        self.reference_ns = -1
         self.q2_reference = math.nan
         self.q1_reference = self._initial_q1_reference(float(p['initial.q2']))
         """Real time can integrate the first steps before the first reference arrives: until
@@ -138,8 +135,8 @@ class PlantNode(Node):
         reference before its first command), not NaN, which no metric could measure."""
         self._applied = 0.0
         """Hip torque applied over the last step (N m): the effort of /joint_states."""
-        self.lockstep_wait = LockstepStepper(self.period)
-        """Lockstep, and step 0 of real time: step k waits for its command and reference."""
+        self.lockstep_wait = LockstepStepper()
+        """Lockstep, and step 0 of real time: step k waits for its command."""
         self.realtime = RealtimeStepper(self.period)
         """Real time after step 0: the wall clock, lateness histogram, missing steps."""
         self.latency = CommandLatency()
@@ -149,8 +146,6 @@ class PlantNode(Node):
         self.marker_pub = self.create_publisher(MarkerArray, ROBOT_MARKERS, 10)
         self.run_token.subscribe(HipCommand, HIP_COMMAND, self._on_command, STREAM_QOS,
                                  'hip_command')
-        self.run_token.subscribe(JointStateMsg, JOINT_STATES_REFERENCE, self._on_reference,
-                                 STREAM_QOS, 'joint_states/reference')
         self.create_service(Trigger, '~/start', self._on_start)
         self.publishers_watch = PublisherWatch(self, self.rejections, {
             HIP_COMMAND: 'hip_command', JOINT_STATES: 'joint_states'})
@@ -242,19 +237,15 @@ class PlantNode(Node):
         self.lockstep_wait.published(now)
         self.latency.published(self.k, now)
 
-    def _on_reference(self, message: JointStateMsg) -> None:
-        names = list(message.name)
-        index = names.index(HIP_JOINT) if HIP_JOINT in names else -1
-        if 0 <= index < len(message.position) and math.isfinite(message.position[index]):
-            self.reference_ns = stamp_to_ns(message.header.stamp)
-            q2 = float(message.position[index])
-            if q2 != self.q2_reference:
-                self.q2_reference = q2
-                try:
-                    self.q1_reference = self.model.balanced_q1(q2)
-                except TargetError:
-                    self.q1_reference = math.nan
-        self._try_lockstep()
+    def _follow_reference(self, q2: float) -> None:
+        """The q2d a command steers to: the status reports the true robot's balanced q1 of it
+        (NaN where it has none; a non-finite q2d changes nothing)."""
+        if q2 != self.q2_reference and math.isfinite(q2):
+            self.q2_reference = q2
+            try:
+                self.q1_reference = self.model.balanced_q1(q2)
+            except TargetError:
+                self.q1_reference = math.nan
 
     def _on_command(self, message: HipCommand) -> None:
         """A /hip_command: checked (command_check), admitted, then counted and used."""
@@ -271,6 +262,7 @@ class PlantNode(Node):
                 and not self.realtime.arrived(int(message.step), self.k)):
             return  # a repeat or an older command: the newer one stands
         self.command = message
+        self._follow_reference(float(message.q2_reference))
         self._try_lockstep()
 
     def _admit(self, message: HipCommand, problem: tuple[str, str]) -> HipCommand:
@@ -305,7 +297,7 @@ class PlantNode(Node):
             return
         command = self.command
         step = None if command is None else int(command.step)
-        if not self.lockstep_wait.ready(self.k, step, self.reference_ns) or (
+        if not self.lockstep_wait.ready(self.k, step) or (
                 self._recorder_behind()):
             return
         if not self.lockstep:
@@ -377,27 +369,21 @@ class PlantNode(Node):
             return
         t, _ = self._t(self.k)
         if self.lockstep_wait.ready(self.k, None if self.command is None else
-                                    int(self.command.step), self.reference_ns):
+                                    int(self.command.step)):
             self._fault(f'the recorder holds only {self.recorded} steps at step {self.k} (t = '
                         f'{t:.3f} s), more than recorder_window = '
                         f'{self.table["recorder_window"]} behind, for {timeout:g} s: is the '
                         f'bringup (or its recorder) stopped?', rejected_input='')
             return
-        if self.command is None or self.command.step != self.k:
-            missing = HIP_COMMAND
-            commanders = self.count_publishers(HIP_COMMAND)
-            readers = self.count_subscribers(JOINT_STATES)
-            hint = (f'{commanders} publisher(s) of {HIP_COMMAND}, {readers} subscriber(s) of '
-                    f'{JOINT_STATES}; ' + ('is the sensors node running?' if not readers else
-                                           'is the controller node running?' if not commanders
-                                           else 'are the sensors and controller nodes running '
-                                           'and the controller given a reference?'))
-        else:
-            missing = JOINT_STATES_REFERENCE
-            hint = (f'{self.count_publishers(missing)} publisher(s) of {missing}; is the '
-                    f'controller node running?')
+        commanders = self.count_publishers(HIP_COMMAND)
+        readers = self.count_subscribers(JOINT_STATES)
+        hint = (f'{commanders} publisher(s) of {HIP_COMMAND}, {readers} subscriber(s) of '
+                f'{JOINT_STATES}; ' + ('is the sensors node running?' if not readers else
+                                       'is the controller node running?' if not commanders
+                                       else 'are the sensors and controller nodes running '
+                                       'and the controller given a reference?'))
         clock = '' if self.lockstep else ' (the real-time clock starts on step 0\'s command)'
-        self._fault(f'no {missing} for step {self.k} (t = {t:.3f} s) within {timeout:g} s'
+        self._fault(f'no {HIP_COMMAND} for step {self.k} (t = {t:.3f} s) within {timeout:g} s'
                     f'{clock}: {hint}', rejected_input='')
 
     def _fault(self, reason: str, rejected_input: str = 'hip_command') -> None:
