@@ -1,9 +1,10 @@
 """The controller node: estimate + reference schedule -> /hip_command, /controller_state.
 
-Per step it publishes the command (carrying the q2d it steers to, for the plant's status) and
-its state (q2d and its rate included); /joint_states/reference, the same q2d and rate as a
-JointState for viewers, goes out only while something subscribes to it: it is no per-step message
-of the graph (each one costs every node and the recorder time, docs/performance.md).
+Per step it publishes the command (carrying the q2d it steers to, for the plant's status) and,
+while something reads it (the bringup's recorder, a viewer), its state (q2d and its rate
+included); /joint_states/reference, the same q2d and rate as a JointState for viewers, also goes
+out only while subscribed: no node of the graph needs either, and every message costs its
+publisher and each reader time (docs/performance.md).
 
 One node class hosts the whole controller registry: the parameter ``controller`` picks the law
 (swappable while running) and every registered law's gains are parameters ``<name>.<gain>``.
@@ -218,8 +219,9 @@ class ControllerNode(Node):
         if self.reference_pub.get_subscription_count():  # for viewers only: not a step message
             self.reference_pub.publish(self.run_token.mark(joint_state(
                 ns, JOINT_NAMES[1:], (reference.q2,), (reference.q2_dot,))))
-        self.state_pub.publish(self.run_token.mark(self._state(message, estimate,
-                                                               output.torque, k)))
+        if self.state_pub.get_subscription_count():  # a recorder, a viewer: else nobody reads it
+            self.state_pub.publish(self.run_token.mark(self._state(message, estimate,
+                                                                   output.torque, k)))
         command = HipCommand(mode=self.mode, value=float(output.command), step=k,
                              q2_reference=reference.q2)
         command.header.stamp = message.header.stamp

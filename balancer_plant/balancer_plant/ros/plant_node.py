@@ -231,7 +231,8 @@ class PlantNode(Node):
             self.clock_pub.publish(Clock(clock=stamp(ns)))
         self.joint_pub.publish(self.run_token.mark(joint_state(
             ns, JOINT_NAMES, state[:2], state[2:], (0.0, self._applied))))
-        if self.k % int(self.table['marker_every']) == 0:
+        if (self.k % int(self.table['marker_every']) == 0
+                and self.marker_pub.get_subscription_count()):  # rviz, a recorder: else no one
             self.marker_pub.publish(robot_markers(self.model, state, stamp(ns)))
         now = time.monotonic()
         self.lockstep_wait.published(now)
