@@ -137,3 +137,19 @@ def test_a_link_relay_gets_the_plants_clock_every_step() -> None:
     params = graph_params(linked, mode='realtime')
     assert params[PLANT]['clock_every'] == 1
     assert params[LINK]['delay'] == pytest.approx(0.002)
+
+
+@pytest.mark.parametrize(('name', 'sensors_latest'), [('straighten', True),
+                                                      ('straighten_imperfect', False)])
+def test_real_time_readers_take_the_newest_state_except_observing_sensors(
+        name: str, sensors_latest: bool) -> None:
+    """Real time: the controller reads the newest estimate (keep last 1); so do stateless
+    sensors, but sensors with Harnefors-Nee observers read every state (a per-sample filter fed
+    every k-th sample would integrate k periods as one). Lockstep keeps every queue deep."""
+    scenario = load_scenario(name)
+    realtime = graph_params(scenario, mode='realtime')
+    assert realtime[CONTROLLER]['latest_only'] is True
+    assert realtime[SENSORS].get('latest_only', False) is sensors_latest
+    assert realtime[SENSORS]['observer.enabled'] is not sensors_latest
+    lockstep = graph_params(scenario)
+    assert 'latest_only' not in lockstep[CONTROLLER] and 'latest_only' not in lockstep[SENSORS]

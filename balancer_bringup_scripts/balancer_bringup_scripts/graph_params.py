@@ -53,8 +53,12 @@ def graph_params(scenario: Scenario, *, mode: str = 'lockstep',
         'command_watchdog': float(imperfect.command_watchdog),
         **specs.plant.values(),
     }
-    latest = {'latest_only': True} if mode == 'realtime' else {}  # fresh states over a queue
-    sensors: dict[str, Any] = {**specs.sensors.values(), **latest}
+    # Real time: fresh states over a queue, so a node that fell behind answers the present step.
+    # Not for observing sensors: a Harnefors-Nee observer is a per-sample filter, fed every
+    # k-th sample it would integrate k periods as one; they read every state (cheap) instead.
+    latest = {'latest_only': True} if mode == 'realtime' else {}
+    observing = specs.sensors.observer_rho is not None
+    sensors: dict[str, Any] = {**specs.sensors.values(), **({} if observing else latest)}
     controller: dict[str, Any] = {**specs.control.values(), **latest}
     reference = {'initial': float(scenario.command.initial),
                  'segments': segments_json(scenario.command),
