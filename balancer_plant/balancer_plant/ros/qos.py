@@ -47,8 +47,9 @@ default QoS (reliable, volatile, keep last 10: ``ros2 topic pub``, rqt, Foxglove
 transient-local one. DDS matches a transient-local reader only with transient-local writers."""
 LATEST_ONLY = Param('latest_only', False, '', 'read only the newest state (keep last 1), so a '
                     'node that fell behind answers the present step (real time: the bringup sets '
-                    'it, except for sensors with observers, which need every sample); false keeps a deep queue, which a stranger\'s flood cannot empty of '
-                    'the graph\'s own message (lockstep)')
+                    'it, except for sensors with observers, which need every sample); false '
+                    'keeps a deep queue, which a stranger\'s flood cannot empty of the graph\'s '
+                    'own message (lockstep)')
 """The sensor and controller nodes' choice of state reader: LATEST_QOS or STREAM_QOS."""
 
 
