@@ -152,4 +152,5 @@ def test_real_time_readers_take_the_newest_state_except_observing_sensors(
     assert realtime[SENSORS].get('latest_only', False) is sensors_latest
     assert realtime[SENSORS]['observer.enabled'] is not sensors_latest
     lockstep = graph_params(scenario)
-    assert 'latest_only' not in lockstep[CONTROLLER] and 'latest_only' not in lockstep[SENSORS]
+    assert 'latest_only' not in lockstep[CONTROLLER]
+    assert 'latest_only' not in lockstep[SENSORS]
