@@ -60,11 +60,15 @@ def bringup(folder: Path, kind: str = '', topics: tuple[str, ...] = ()
 
 @pytest.mark.parametrize(('kind', 'topics', 'refused'), [
     pytest.param('plausible', ('/hip_command', '/joint_states/estimated'),
-                 ('plant/hip_command', 'controller/joint_states/estimated'),
+                 ('plant/hip_command token', 'controller/joint_states/estimated token'),
                  id='plausible-commands-and-estimates-without-the-token'),
     pytest.param('refused', ('/hip_command', '/joint_states/estimated', '/joint_states'),
-                 ('plant/hip_command', 'controller/joint_states/estimated',
-                  'sensors/joint_states'), id='refused-input-on-every-per-step-topic'),
+                 ('plant/hip_command token', 'controller/joint_states/estimated token',
+                  'sensors/joint_states token'), id='refused-input-on-every-per-step-topic'),
+    # Setpoints take no token (users command the robot with `ros2 topic pub`): the controller
+    # refuses each NaN on its content, from before the start to the end of the run.
+    pytest.param('refused', ('/balance_setpoint',), ('controller/balance_setpoint',),
+                 id='refused-setpoints'),
 ])
 def test_a_strangers_flood_leaves_the_lockstep_result_unchanged(
         tmp_path: Path, kind: str, topics: tuple[str, ...], refused: tuple[str, ...]) -> None:
@@ -78,8 +82,8 @@ def test_a_strangers_flood_leaves_the_lockstep_result_unchanged(
     for topic in topics:
         assert sent['readers'][topic] >= 1, sent  # the flood reached the graph
         assert sent['sent'][topic] >= 10_000, sent
-    for name in refused:  # and it was refused for the token, at length, and said so
-        counts = re.findall(rf'rejected: {re.escape(name)} token at .* \[(\d+) in a row\]',
+    for name in refused:  # and it was refused (for the token, or its content), and said so
+        counts = re.findall(rf'rejected: {re.escape(name)} at .* \[(\d+) in a row\]',
                             output)
         assert counts, (name, output[-3000:])
         assert int(counts[0]) >= 256, counts

@@ -86,6 +86,11 @@ machine); a graph found later is caught at connect."""
 CONNECT_SETTLE = 0.5
 """How long (s) the bringup goes on counting plants once its graph has connected."""
 
+REFUSAL_SETTLE = 2.0
+"""How long (s) after the controller's first refused reference the bringup waits for the whole
+scenario's reference before it stops the run: the refusal may be a stranger's (setpoints take
+no run token, issue 14) that came before the scenario's own entries."""
+
 
 class GraphError(BalancerError):
     """The graph did not come up, or failed during the run (exit code 3)."""
@@ -294,12 +299,24 @@ class Graph:
                                   float(self.params[REFERENCE]['sine_spacing']))
         setpoints = sum(isinstance(e, Setpoint) for e in entries)
         expected = {'setpoints': setpoints, 'trajectories': len(entries) - setpoints}
+        refused_since: list[float] = []
+
+        def refused_for_good(status: dict[str, Any]) -> bool:
+            """Refusals, and still not the whole reference REFUSAL_SETTLE s after the first."""
+            if status['rejected'] and not refused_since:
+                refused_since.append(time.monotonic())
+            return bool(refused_since) and time.monotonic() - refused_since[0] > REFUSAL_SETTLE
         status = self.poll_status(f'/{CONTROLLER}/reference_status', expected,
                                   f'the controller to hold the reference ({expected})',
-                                  stop=lambda status: status['rejected'] > 0)
-        if status['rejected']:  # the run would not be the scenario's: stop, once it is recorded
+                                  stop=refused_for_good)
+        held = all(status[key] >= value for key, value in expected.items())
+        # Refusals with the whole reference held were of someone else's setpoints (a stranger's,
+        # before the start: they take no run token); they are listed after the run.
+        if not held:  # the run would not be the scenario's: stop, once it is recorded
             if self.recorder.writer is not None:
-                self.wait_for(lambda: self.recorder.counts[DIAGNOSTICS] >= status['rejected'],
+                # The first refusal of each streak is reported at once; the rest are thinned
+                # (streaks, a rate limit), so their number is no count of reports to wait for.
+                self.wait_for(lambda: self.recorder.counts[DIAGNOSTICS] >= 1,
                               CONNECT_TIMEOUT, 'the recorder to receive the refusals')
             raise GraphError(f'the controller refused {status["rejected"]} of the '
                              f'setpoint(s) and trajectory(ies) of the scenario\'s command '

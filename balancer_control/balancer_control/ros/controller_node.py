@@ -19,8 +19,10 @@ import argparse
 import math
 from collections.abc import Callable
 from types import SimpleNamespace
+from typing import Any
 
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState as JointStateMsg
 from trajectory_msgs.msg import JointTrajectory
 
@@ -29,6 +31,7 @@ from balancer_control.control_stage import ControlStage
 from balancer_control.controllers.base import Controller, Reference
 from balancer_control.estimate_check import SameStampCheck
 from balancer_control.reference_schedule import Entry, ReferenceSchedule
+from balancer_control.refused_content import RefusedContent
 from balancer_control.registry import CONTROLLERS
 from balancer_control.ros.reference_messages import setpoint_entry, trajectory_entry
 from balancer_control.stage_specs import ControlSpec, control_params
@@ -97,8 +100,12 @@ class ControllerNode(Node):
                                  state_qos(bool(p['latest_only'])), 'joint_states/estimated')
         self.publishers_watch = PublisherWatch(self, self.rejections,
                                                {JOINT_STATES_ESTIMATED: 'estimate'})
-        subscribe_schedule(self, BalanceSetpoint, BALANCE_SETPOINT, self._on_setpoint)
-        subscribe_schedule(self, JointTrajectory, HIP_TRAJECTORY, self._on_trajectory)
+        self.refused_content = RefusedContent()
+        """References refused for their fields, by their bytes: refused again unread."""
+        subscribe_schedule(self, BalanceSetpoint, BALANCE_SETPOINT, self._reference_reader(
+            BalanceSetpoint, setpoint_entry, _setpoint_text, 'balance_setpoint'), raw=True)
+        subscribe_schedule(self, JointTrajectory, HIP_TRAJECTORY, self._reference_reader(
+            JointTrajectory, trajectory_entry, _trajectory_text, 'hip_trajectory'), raw=True)
         self.create_service(ControllerStatus, '~/reference_status', self._on_status)
 
     # --- parameters -----------------------------------------------------------------------
@@ -125,26 +132,38 @@ class ControllerNode(Node):
                                    f'{self.stage.controller.params} from t = {self.now:.3f} s')
 
     # --- the reference --------------------------------------------------------------------
-    def _on_setpoint(self, message: BalanceSetpoint) -> None:
-        self._add(lambda: setpoint_entry(message, self.now), 'balance_setpoint',
-                  f'q2 = {message.q2!r} rad from {stamp_to_ns(message.header.stamp)} ns')
+    def _reference_reader(self, msg_type: Any, make: Callable[[Any, float], Entry],
+                          text: Callable[[Any], str], input_name: str
+                          ) -> Callable[[bytes], None]:
+        """The callback of a reference topic's (raw) subscriptions: check an arriving entry
+        (fields, then the active law's balance range) and schedule it, or refuse it with the
+        reason and leave the schedule as it was. The bytes of one refused for its fields are
+        remembered: the same bytes again (a stranger's flood, issue 14) are refused unread."""
+        def read(data: bytes) -> None:
+            known = self.refused_content.verdict(data)
+            if known is not None:
+                self._refuse_reference(input_name, *known)
+                return
+            message = deserialize_message(data, msg_type)
+            try:
+                entry = make(message, self.now)
+            except BalancerError as error:
+                self.refused_content.remember(data, str(error), text(message))
+                self._refuse_reference(input_name, str(error), text(message))
+                return
+            try:
+                entry = self.schedule.prepare(entry)
+                check_entry(self._build(self.table.values), entry)
+            except BalancerError as error:
+                self._refuse_reference(input_name, str(error), text(message))
+                return
+            self.schedule.add(entry)
+        return read
 
-    def _on_trajectory(self, message: JointTrajectory) -> None:
-        self._add(lambda: trajectory_entry(message, self.now), 'hip_trajectory',
-                  f'{len(message.points)} point(s) of joint(s) {list(message.joint_names)}')
-
-    def _add(self, make: Callable[[], Entry], input_name: str, value: str) -> None:
-        """Check an arriving entry (fields, then the active law's balance range) and schedule it;
-        refuse it with the reason and leave the schedule as it was."""
-        try:
-            entry = self.schedule.prepare(make())
-            check_entry(self._build(self.table.values), entry)
-        except BalancerError as error:
-            self.rejected += 1
-            self.rejections.reject(input_name, str(error), repeat_key=str(error), value=value,
-                                   kept=self._kept())
-            return
-        self.schedule.add(entry)
+    def _refuse_reference(self, input_name: str, reason: str, value: str) -> None:
+        self.rejected += 1
+        self.rejections.reject(input_name, reason, repeat_key=reason, value=value,
+                               kept=self._kept())
 
     def _kept(self) -> str:
         """What the controller keeps following, for a refusal's report."""
@@ -237,6 +256,16 @@ class ControllerNode(Node):
         if text not in self._warned:
             self._warned.add(text)
             self.get_logger().warning(text)
+
+
+def _setpoint_text(message: BalanceSetpoint) -> str:
+    """A setpoint's fields, for a refusal's report."""
+    return f'q2 = {message.q2!r} rad from {stamp_to_ns(message.header.stamp)} ns'
+
+
+def _trajectory_text(message: JointTrajectory) -> str:
+    """A trajectory's points and joints, for a refusal's report."""
+    return f'{len(message.points)} point(s) of joint(s) {list(message.joint_names)}'
 
 
 def main(argv: list[str] | None = None, default_controller: str = 'angular_momentum') -> int:

@@ -1,16 +1,19 @@
 """The QoS profiles of the balancer's topics, as rclpy QoSProfiles; the reference topics'
-pair of subscriptions."""
+pair of subscriptions, taken from a timer."""
 
 from __future__ import annotations
 
-import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.type_support import check_is_valid_msg_type
 
 from balancer_plant.copies import PairedCopies
 from balancer_plant.parameters import Param
@@ -39,12 +42,20 @@ out before the run-token check sees it (test_flood.py)."""
 SCHEDULE_QOS = STREAM_QOS
 """Setpoints and trajectories as the balancer's nodes publish them: published ahead of time and
 kept (transient local, the last 1000) for subscribers that join later: the per-step profile."""
-SCHEDULE_LIVE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+SCHEDULE_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                 reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The first subscription of a reference topic: SCHEDULE_QOS's history reaches it, and it keeps
+all (Fast DDS: up to 5000 samples, then reliable writers resend): a stranger's flood of refused
+setpoints (issue 14) queues ahead of a valid one, but never pushes it out of a keep-last queue
+before the node has read it (measured: the scenario's one setpoint lost to a 10 kHz flood)."""
+SCHEDULE_LIVE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE)
 """The second subscription of a reference topic: volatile, so that it matches a publisher with
 default QoS (reliable, volatile, keep last 10: ``ros2 topic pub``, rqt, Foxglove) as well as a
-transient-local one. DDS matches a transient-local reader only with transient-local writers."""
+transient-local one. DDS matches a transient-local reader only with transient-local writers.
+Keeps all, as SCHEDULE_READER_QOS."""
 LATEST_ONLY = Param('latest_only', False, '', 'read only the newest state (keep last 1), so a '
                     'node that fell behind answers the present step (real time: the bringup sets '
                     'it); false keeps a deep queue, which a stranger\'s flood cannot empty of '
@@ -64,31 +75,56 @@ DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 recorder whose discovery of a node completes after the node refused its first input."""
 
 
+INTAKE_PERIOD = 0.01
+"""s (steady clock) between two takes of a reference topic's messages: a setpoint sent by hand
+reaches the node at most this much later."""
+INTAKE_BUDGET = 0.002
+"""s of work per take at most: under a flood of setpoints (they take no run token, issue 14) the
+per-step messages wait behind the reference topics for no more than this; what the node has not
+taken waits in DDS's reader queue (SCHEDULE_READER_QOS). As subscriptions of the executor every
+sample cost a Python callback (two, through the pair) queued before the next per-step message: a
+Python stranger publishing 10-20 k/s outran the node, and a single-process lockstep run stalled
+(``no /hip_command for step 277 ... within 5 s``)."""
+
+
 def subscribe_schedule(node: Node, msg_type: Any, topic: str, callback: Callable[[Any], None],
                        *, raw: bool = False) -> PairedCopies:
     """Subscribe ``callback`` to a reference topic for publishers of either durability.
 
-    Two subscriptions feed the one callback: SCHEDULE_QOS (transient local: the history of a
+    Two subscriptions feed the one callback: SCHEDULE_READER_QOS (transient local: the history of a
     transient-local publisher reaches a late joiner) and SCHEDULE_LIVE_QOS (volatile: matches a
     default-QoS publisher); the copy of a sample that comes through both is dropped
-    (:class:`balancer_plant.copies.PairedCopies`). The transient-local one does not warn about
-    the volatile publishers it cannot match: the volatile one takes them.
+    (:class:`balancer_plant.copies.PairedCopies`).
+
+    The node takes their messages itself, from a steady timer (every :data:`INTAKE_PERIOD` s, for
+    at most :data:`INTAKE_BUDGET` s each), instead of the executor calling back for each sample:
+    the subscriptions are rcl's, not rclpy's (none of the node's ``subscriptions``, no QoS-event
+    warnings), so a flood of them never queues before the per-step messages.
     """
     copies = PairedCopies()
-    lock = threading.Lock()  # a multi-threaded executor runs the two callbacks at once
+    check_is_valid_msg_type(msg_type)  # imports the type support
+    handles = []
+    with node.handle:
+        for qos in (SCHEDULE_READER_QOS, SCHEDULE_LIVE_QOS):
+            handles.append(_rclpy.Subscription(node.handle, msg_type, topic,
+                                               qos.get_c_qos_profile()))
+    steady = Clock(clock_type=ClockType.STEADY_TIME)
 
-    def through(side: int) -> Callable[[Any], None]:
-        def receive(message: Any) -> None:
-            # The wire bytes (one serialisation, the same through both), or every field as text
-            # (NaN != NaN, and a serialisation made here has padding bytes of no value).
-            content = message if raw else repr(message)
-            with lock:
-                first = copies.admit(side, content, time.monotonic())
-            if first:
-                callback(message)
-        return receive
-    quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _event: None)
-    node.create_subscription(msg_type, topic, through(0), SCHEDULE_QOS, raw=raw,
-                             event_callbacks=quiet)
-    node.create_subscription(msg_type, topic, through(1), SCHEDULE_LIVE_QOS, raw=raw)
+    def take() -> None:
+        end = time.monotonic() + INTAKE_BUDGET
+        empty = [False, False]
+        while not all(empty) and time.monotonic() < end:
+            for side, handle in enumerate(handles):
+                if empty[side]:
+                    continue
+                with handle:
+                    taken = handle.take_message(msg_type, True)
+                if taken is None:
+                    empty[side] = True
+                    continue
+                # Paired by the wire bytes (one serialisation, the same through both).
+                data: bytes = taken[0]
+                if copies.admit(side, data, time.monotonic()):
+                    callback(data if raw else deserialize_message(data, msg_type))
+    node.create_timer(INTAKE_PERIOD, take, clock=steady)
     return copies
