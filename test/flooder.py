@@ -1,8 +1,10 @@
 """A stranger flooding the graph with input every node refuses, as fast as one Python process can.
 
 ``python flooder.py SECONDS KIND [TOPIC ...]`` publishes round robin on the topics (default:
-every one the test floods) until SECONDS of wall time have passed, then prints the numbers sent
-as JSON. KIND ``refused``: /hip_command 1e300 N m for step 2^63 (refused by the plant),
+every one the test floods) until SECONDS of wall time after a reader first matched one of them
+(the flood reaches a graph for that long, however long discovery took), then prints the numbers sent
+as JSON (with the times of its joins of the domain and of its first matched reader, in s from its
+start). KIND ``refused``: /hip_command 1e300 N m for step 2^63 (refused by the plant),
 /joint_states/estimated and /joint_states without joints (refused by the controller and the
 sensors), /balance_setpoint of NaN (refused by the controller). KIND ``plausible``: what only the
 run token tells from the graph's own: /hip_command 5 N m and /joint_states/estimated 1 rad off
@@ -57,37 +59,51 @@ these loaded machines a participant that floods from its start is now and then n
 (LOCALHOST discovery); a new participant announces itself afresh."""
 
 
+MATCH_WAIT = 60.0
+"""Seconds a flooder waits for its first matched reader (rejoining every REJOIN s) before it
+gives up; it floods all along."""
+
+
 def main(argv: list[str]) -> int:
-    """Flood until the time is up; print the counts."""
+    """Flood until SECONDS after the first reader matched (or MATCH_WAIT without one); print the
+    counts."""
     seconds, kind = float(argv[1]), argv[2]
     topics = argv[3:] or list(TOPICS)
     sent = dict.fromkeys(topics, 0)
     matched = dict.fromkeys(topics, 0)
     print('flooding', flush=True)
-    end = time.monotonic() + seconds
+    start = time.monotonic()
+    joins: list[float] = []
     while True:
+        joins.append(round(time.monotonic() - start, 3))
         rclpy.init()
         node = Node('flooder')
         publishers = [(node.create_publisher(type(refused(topic)), topic,
                                              SCHEDULE_QOS if topic == '/balance_setpoint'
                                              else STREAM_QOS), refused(topic), topic)
                       for topic in topics]
-        flood(publishers, sent, matched, kind, min(end, time.monotonic() + REJOIN))
-        if not any(matched.values()) and time.monotonic() < end:
+        first = flood(publishers, sent, matched, kind,
+                      min(start + MATCH_WAIT, time.monotonic() + REJOIN))
+        if math.isinf(first) and time.monotonic() < start + MATCH_WAIT:
             node.destroy_node()  # type: ignore[no-untyped-call]
             rclpy.try_shutdown()  # type: ignore[attr-defined]
             continue
-        flood(publishers, sent, matched, kind, end)
+        if not math.isinf(first):
+            flood(publishers, sent, matched, kind, first + seconds)
         break
-    print(json.dumps({'sent': sent, 'readers': matched}), flush=True)
+    print(json.dumps({'sent': sent, 'readers': matched, 'joins': joins,
+                      'first_match': None if math.isinf(first) else round(first - start, 3)}),
+          flush=True)
     node.destroy_node()  # type: ignore[no-untyped-call]
     rclpy.try_shutdown()  # type: ignore[attr-defined]
     return 0
 
 
 def flood(publishers: list[tuple[Any, Any, str]], sent: dict[str, int], matched: dict[str, int],
-          kind: str, end: float) -> None:
-    """Publish until ``end`` (monotonic s); count what was sent and the readers matched."""
+          kind: str, end: float) -> float:
+    """Publish until ``end`` (monotonic s); count what was sent and the readers matched; the
+    time (monotonic s) a reader was first seen matched, or inf."""
+    first = math.inf
     k = 0
     while time.monotonic() < end:
         k = (k + 1) % STEPS
@@ -97,7 +113,11 @@ def flood(publishers: list[tuple[Any, Any, str]], sent: dict[str, int], matched:
         if k % 128 == 0:  # let discovery in (a new reader must be matched): about 1 % of the time
             time.sleep(1e-3)
             for publisher, _, topic in publishers:
-                matched[topic] = max(matched[topic], publisher.get_subscription_count())
+                count = publisher.get_subscription_count()
+                matched[topic] = max(matched[topic], count)
+                if count and math.isinf(first):
+                    first = time.monotonic()
+    return first
 
 
 if __name__ == '__main__':

@@ -1,8 +1,9 @@
 """A stranger on the graph's domain (issue 14): a flood of refused input cannot stall lockstep
 (item 4), and plausible messages without the run token are refused (item 1). The stranger
-publishes for 10 s as fast as one Python process can, from before the plant's first step (the
-graph's nodes exist, the plant waits for its start); the run's metrics equal those of the same
-run without it, and the refusals were said."""
+publishes as fast as one Python process can from before the bringup starts until 10 s after DDS
+matched it with the graph (a run can end before a new participant is discovered on a loaded
+machine: the flood must reach it, docs/failure.md); the run's metrics equal those of the same run
+without it, and the refusals were said."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -19,40 +21,36 @@ pytestmark = pytest.mark.ros
 FLOODER = Path(__file__).with_name('flooder.py')
 FLOOD_SECONDS = 10.0
 RUN = ('straighten', '--duration', '0.5', '--single-process', '--quiet')
-READY = 'published 1 setpoint(s)'
-"""The reference node's log line: the graph's nodes exist, the plant has not stepped yet."""
 
 
 def bringup(folder: Path, kind: str = '', topics: tuple[str, ...] = ()
-            ) -> tuple[dict[str, object], str, dict[str, dict[str, int]]]:
+            ) -> tuple[dict[str, object], str, dict[str, Any]]:
     """The metrics, the output and the flooder's counts of a short lockstep run (flooded with
-    ``kind`` on ``topics`` from READY on, if given)."""
+    ``kind`` on ``topics`` from before the bringup starts, if given)."""
     folder.mkdir()
-    process = subprocess.Popen(
-        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', *RUN,
-         '--bag', str(folder / 'bag'), '--json', str(folder / 'm.json')],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=folder)
     flooder = None
-    seen = []
+    process = None
     try:
-        assert process.stderr is not None
         if kind:
-            for line in process.stderr:
-                seen.append(line)
-                if READY in line:
-                    break
             flooder = subprocess.Popen([sys.executable, '-P', str(FLOODER), str(FLOOD_SECONDS),
                                         kind, *topics], stdout=subprocess.PIPE, text=True)
+            assert flooder.stdout is not None
+            assert flooder.stdout.readline().strip() == 'flooding'
+        process = subprocess.Popen(
+            [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', *RUN,
+             '--bag', str(folder / 'bag'), '--json', str(folder / 'm.json')],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=folder)
         stdout, stderr = process.communicate(timeout=180)
-        sent: dict[str, dict[str, int]] = {}
-        if flooder is not None:  # the flood lasts its 10 s, however long the run took
-            sent = json.loads(flooder.communicate(timeout=FLOOD_SECONDS + 30)[0].splitlines()[-1])
+        sent: dict[str, Any] = {}
+        if flooder is not None:  # the flood lasts its 10 s from discovery, however long the run
+            sent = json.loads(flooder.communicate(timeout=FLOOD_SECONDS + 90)[0]
+                              .splitlines()[-1])
     finally:
         for child in (process, flooder):
             if child is not None and child.poll() is None:
                 child.kill()
                 child.wait()
-    output = stdout + ''.join(seen) + stderr
+    output = stdout + stderr
     assert process.returncode == 0, output
     metrics: dict[str, object] = json.loads((folder / 'm.json').read_text(encoding='utf-8'))
     return metrics, output, sent
@@ -75,10 +73,6 @@ def test_a_strangers_flood_leaves_the_lockstep_result_unchanged(
     clean, _, _ = bringup(tmp_path / 'clean')
     flooded, output, sent = bringup(tmp_path / 'flooded', kind, topics)
     assert flooded == clean
-    if not any(sent['readers'].values()):
-        # Nothing to judge: DDS never matched the flooder with the graph (seen on a loaded
-        # machine, docs/failure.md); the run was not flooded, so it says nothing either way.
-        pytest.skip(f'the flooder was never discovered by the graph: {sent}')
     for topic in topics:
         assert sent['readers'][topic] >= 1, sent  # the flood reached the graph
         assert sent['sent'][topic] >= 10_000, sent
