@@ -161,6 +161,7 @@ class ControllerNode(Node):
         return read
 
     def _refuse_reference(self, input_name: str, reason: str, value: str) -> None:
+        """Count and report a refused setpoint or trajectory (a streak per reason)."""
         self.rejected += 1
         self.rejections.reject(input_name, reason, repeat_key=reason, value=value,
                                kept=self._kept())

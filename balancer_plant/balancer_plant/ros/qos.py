@@ -48,7 +48,8 @@ SCHEDULE_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
 """The first subscription of a reference topic: SCHEDULE_QOS's history reaches it, and it keeps
 all (Fast DDS: up to 5000 samples, then reliable writers resend): a stranger's flood of refused
 setpoints (issue 14) queues ahead of a valid one, but never pushes it out of a keep-last queue
-before the node has read it (measured: the scenario's one setpoint lost to a 10 kHz flood)."""
+before the node has read it (measured, separate processes: the scenario's one setpoint lost to a
+17 k/s flood with keep last 1000)."""
 SCHEDULE_LIVE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE)
