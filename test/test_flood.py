@@ -11,6 +11,7 @@ import json
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -36,15 +37,21 @@ def bringup(folder: Path, kind: str = '', topics: tuple[str, ...] = ()
                                         kind, *topics], stdout=subprocess.PIPE, text=True)
             assert flooder.stdout is not None
             assert flooder.stdout.readline().strip() == 'flooding'
+            flood_start = time.monotonic()
         process = subprocess.Popen(
             [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', *RUN,
              '--bag', str(folder / 'bag'), '--json', str(folder / 'm.json')],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=folder)
         stdout, stderr = process.communicate(timeout=180)
+        run_end = time.monotonic()
         sent: dict[str, Any] = {}
         if flooder is not None:  # the flood lasts its 10 s from discovery, however long the run
             sent = json.loads(flooder.communicate(timeout=FLOOD_SECONDS + 90)[0]
                               .splitlines()[-1])
+            # The flood reached the graph only if the flooder saw a reader before the run ended.
+            first = sent['first_match']
+            sent['matched_after_the_run'] = (first is None
+                                             or flood_start + float(first) > run_end)
     finally:
         for child in (process, flooder):
             if child is not None and child.poll() is None:
@@ -73,6 +80,11 @@ def test_a_strangers_flood_leaves_the_lockstep_result_unchanged(
     clean, _, _ = bringup(tmp_path / 'clean')
     flooded, output, sent = bringup(tmp_path / 'flooded', kind, topics)
     assert flooded == clean
+    if sent['matched_after_the_run']:
+        # Nothing to judge: DDS matched the flooder (started before the bringup) with the graph
+        # only once the run was over (docs/failure.md: seen 7-15 s after the flooder's start on a
+        # loaded machine); the run was not flooded, so it says nothing either way.
+        pytest.skip(f'the graph discovered the flooder only after the run: {sent}')
     for topic in topics:
         assert sent['readers'][topic] >= 1, sent  # the flood reached the graph
         assert sent['sent'][topic] >= 10_000, sent
