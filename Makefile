@@ -1,14 +1,18 @@
 # One-command set-up and the project's main jobs. Every target creates .venv/ and installs what
 # is missing first, so `make demo` and `make test` work on a fresh clone.
 # PLATFORM=noble: the real Jazzy platform's versions (Ubuntu 24.04: Python 3.12, numpy 1.26.4,
-# scipy 1.11.4; requirements.txt's `# noble:` pins) in a venv of its own.
+# scipy 1.11.4; requirements.txt's `# noble:` pins) in a venv of its own, and `make test` there
+# leaves out the tests marked os_level (OS-level process behaviour, the same on every Python:
+# docs/development.md, "What the Noble run covers"); TEST_SELECT= runs them too.
 PLATFORM ?= default
 ifeq ($(PLATFORM),noble)
 PYTHON ?= python3.12
 VENV ?= .venv-noble
+TEST_SELECT ?= -m 'not os_level'
 else
 PYTHON ?= python3
 VENV ?= .venv
+TEST_SELECT ?=
 endif
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
@@ -40,7 +44,7 @@ demo: $(STAMP)
 	$(BIN)/balancer-bag metrics $(OUT)/straighten/bag --json $(OUT)/straighten/metrics.json > /dev/null
 
 test: $(STAMP)
-	$(LOOPBACK) $(BIN)/pytest
+	$(LOOPBACK) $(BIN)/pytest $(TEST_SELECT)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -59,6 +59,7 @@ def test_a_truncated_bag_is_repaired_with_every_complete_message(tmp_path: Path)
     assert repaired.q2 == pytest.approx(trace.q2[: len(repaired)])
 
 
+@pytest.mark.os_level
 def test_a_recorder_killed_with_sigkill_leaves_a_repairable_bag(tmp_path: Path) -> None:
     bag = tmp_path / 'killed'
     child = subprocess.Popen([sys.executable, '-c', WRITER, str(bag)], stdin=subprocess.PIPE,

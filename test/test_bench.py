@@ -59,6 +59,7 @@ def test_smoke_run_writes_json_with_every_section(tmp_path: Path,
                                        'compiled_imperfect_rtf'}
 
 
+@pytest.mark.os_level
 @pytest.mark.ros
 def test_the_ros_benchmark_smoke_run_writes_every_case(tmp_path: Path) -> None:
     """bench/ros_lockstep.py --smoke: ring, graph and real-time cases, each with its figures."""

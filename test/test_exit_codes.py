@@ -65,6 +65,7 @@ def test_exit_0_a_run_1_a_fall_2_bad_input(capfd: pytest.CaptureFixture[str],
     assert not out  # refused before any node started
 
 
+@pytest.mark.os_level
 def test_exit_3_a_full_disk_stops_the_run_with_a_complete_bag(
         capfd: pytest.CaptureFixture[str], small_disk: Path) -> None:
     bag = small_disk / 'bag'

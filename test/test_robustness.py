@@ -210,6 +210,7 @@ def test_quick_json_has_the_keys_and_sane_values(
         assert (out / name).read_bytes()[:4] == b'\x89PNG'
 
 
+@pytest.mark.os_level
 @pytest.mark.dask
 @pytest.mark.slow
 def test_the_results_are_the_same_on_one_worker_and_on_two(
@@ -230,6 +231,7 @@ def wait_for(predicate: Any, what: str, timeout: float = 60.0) -> None:
         time.sleep(0.1)
 
 
+@pytest.mark.os_level
 @pytest.mark.dask
 @pytest.mark.slow
 def test_a_real_dask_scheduler_and_two_workers_give_the_local_result(tmp_path: Path) -> None:

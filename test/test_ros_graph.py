@@ -215,6 +215,7 @@ def open_ended_bringup(bag: Path) -> tuple[subprocess.Popen[str], list[str]]:
     return bringup, children
 
 
+@pytest.mark.os_level
 def test_a_killed_sensor_process_ends_the_run_with_exit_3_and_an_intact_bag(
         tmp_path: Path) -> None:
     """SIGKILL of the sensor node mid-run (separate processes): the bringup names it, exits 3,
@@ -270,6 +271,7 @@ def test_cli_refuses_bad_trajectory_files(tmp_path: Path, body: str, message: st
 
 
 
+@pytest.mark.os_level
 @pytest.mark.parametrize('stop', [signal.SIGTERM, signal.SIGINT])
 def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
                                                                  stop: signal.Signals) -> None:
@@ -293,6 +295,7 @@ def test_a_stopped_bringup_stops_its_children_and_closes_the_bag(tmp_path: Path,
     assert not trace.fell
 
 
+@pytest.mark.os_level
 def test_a_bringup_killed_with_sigkill_takes_its_children_with_it(tmp_path: Path) -> None:
     """kill -9 of the bringup (it can run no handler): the kernel's parent-death signal ends
     every node process (issue 14, item 5); the bag is left for balancer-bag repair."""
@@ -309,6 +312,7 @@ def test_a_bringup_killed_with_sigkill_takes_its_children_with_it(tmp_path: Path
     assert not left, f'children {left} outlived a killed bringup'
 
 
+@pytest.mark.os_level
 def test_a_second_graph_on_the_same_domain_is_refused_and_the_first_bag_stays_whole(
         tmp_path: Path) -> None:
     """Two bringups on one ROS domain (issue 14, item 5): the second refuses before any of its
@@ -447,6 +451,7 @@ def test_a_stalled_recorder_holds_the_lockstep_plant_and_the_bag_is_complete(
     assert len(read_trace_bag(tmp_path / 'bag')) == 2001
 
 
+@pytest.mark.os_level
 def test_a_sigstopped_recorder_process_loses_nothing(tmp_path: Path) -> None:
     """Separate processes, open-ended (--duration 0): the bringup process (where the recorder
     lives) is stopped for 1 s and continued; after Ctrl-C the bag holds every step of every
