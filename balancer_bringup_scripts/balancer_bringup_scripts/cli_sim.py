@@ -27,7 +27,6 @@ from balancer_bringup_scripts.cli_common import (
 from balancer_bringup_scripts.fast_sim import ENGINES
 from balancer_bringup_scripts.fields import ScenarioError, angle_value
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
-from balancer_bringup_scripts.plots import plot_overlay, plot_run
 from balancer_bringup_scripts.robustness import cli as robustness_cli
 from balancer_bringup_scripts.scenario import (
     Scenario,
@@ -81,6 +80,11 @@ def run_labelled(runs: Sequence[tuple[str, Scenario]], quiet: bool,
 def report(traces: list[tuple[str, Trace]], labels: list[Labels], args: argparse.Namespace,
            name: str) -> int:
     """Print the metrics table, write the plot (and JSON); exit code 1 if any run fell."""
+    from balancer_bringup_scripts.plots import (  # noqa: PLC0415 (matplotlib is slow)
+        plot_overlay,
+        plot_run,
+    )
+
     metrics = [(label, compute_metrics(trace)) for label, trace in traces]
     print(format_table(metrics))
     out = output_folder(args, name)

@@ -10,7 +10,6 @@ import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from balancer_bringup_scripts.plots import SuccessGrid, plot_success_grids
 from balancer_bringup_scripts.robustness.axes import AXES
 from balancer_bringup_scripts.robustness.benchmark import StudyResult, overall_scores
 from balancer_bringup_scripts.robustness.runs import Row
@@ -93,6 +92,11 @@ def write_rows(folder: Path, rows: Iterable[Row]) -> list[Path]:
 
 def write_heatmaps(folder: Path, results: Sequence[StudyResult]) -> list[Path]:
     """One PNG per grid study and scenario, a panel per controller."""
+    from balancer_bringup_scripts.plots import (  # noqa: PLC0415 (matplotlib is slow)
+        SuccessGrid,
+        plot_success_grids,
+    )
+
     written = []
     grids = [r for r in results if r.study.grid]
     for study in dict.fromkeys(r.study.name for r in grids):

@@ -42,7 +42,6 @@ from balancer_bringup_scripts.graph_params import (
     read_params_yaml,
 )
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
-from balancer_bringup_scripts.plots import plot_run
 from balancer_bringup_scripts.ros.graph import NodeInputError, RunResult, link_summary, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_plant.errors import BalancerError
@@ -205,6 +204,8 @@ def report(result: RunResult, scenario: Scenario, controller: str,
         timing = read_command_timing(result.bag).describe()
         if timing:
             print(f'command {timing}')
+        from balancer_bringup_scripts.plots import plot_run  # noqa: PLC0415 (matplotlib is slow)
+
         png = plot_run(trace, result.bag.parent / f'{result.bag.name}.png',
                        title=f'{scenario.name}: {controller} (ROS graph)')
         print(f'plot: {png}')
