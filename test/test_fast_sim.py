@@ -1,7 +1,8 @@
 """The compiled engine of the offline simulator gives the Python loop's trace, bit for bit.
 
-Every shipped scenario with every registered controller, perfect and with every imperfection
-(--imperfect, --bias-deg, the link faults, the noise and torque imperfections), and falls at the
+Every shipped scenario (with the paper's controller and one other, each in turn), every
+registered controller (through the track's ramp, and perfect and with every imperfection:
+--imperfect, --bias-deg, the link faults, the noise and torque imperfections), and falls at the
 same sample. The quantised encoders make any rounding difference visible, so equal means equal.
 """
 
@@ -80,11 +81,24 @@ def with_sweep(run: Scenario) -> Scenario:
     return variants[len(variants) // 2][1] if variants else run
 
 
+def scenario_controller_pairs() -> list[tuple[str, str]]:
+    """Every shipped scenario with the paper's controller and with one other (the others in
+    turn, so each meets several scenarios), and the track (its ramp retargets every sample)
+    with every controller. Each controller's compiled law is the same code in every scenario;
+    test_imperfect_and_biased and the link, noise and torque tests below run every controller
+    with every imperfection, so the full cross product would add run time, not coverage."""
+    others = [c for c in sorted(CONTROLLERS) if c != 'angular_momentum']
+    pairs = []
+    for index, name in enumerate(SCENARIOS):
+        extra = sorted(CONTROLLERS) if name == 'track' else [others[index % len(others)]]
+        pairs += [(name, c) for c in dict.fromkeys(['angular_momentum', *extra])]
+    return pairs
+
+
 @needs_numba
-@pytest.mark.parametrize('controller', sorted(CONTROLLERS))
-@pytest.mark.parametrize('name', SCENARIOS)
+@pytest.mark.parametrize(('name', 'controller'), scenario_controller_pairs())
 def test_every_scenario_and_controller(name: str, controller: str) -> None:
-    """The shipped scenario as it is (perfect or imperfect), cut short, with each controller."""
+    """The shipped scenario as it is (perfect or imperfect), cut short, with the controller."""
     run = scenario(name, controller)
     seconds = PERFECT_SECONDS if run.imperfections.perfect else IMPERFECT_SECONDS
     if name.startswith('track'):
