@@ -34,6 +34,7 @@ from balancer_control.ros.controller_node import ControllerNode, node_params
 from balancer_msgs.srv import ControllerStatus
 from balancer_plant.noise import MeasurementNoise, TorqueNoise
 from balancer_plant.ros.plant_node import PlantNode
+from balancer_plant.topics import STEP_TOPICS
 
 pytestmark = pytest.mark.ros
 TOLERANCE = 1e-9
@@ -434,13 +435,18 @@ def test_a_stalled_recorder_holds_the_lockstep_plant_and_the_bag_is_complete(
         graph.start()
         graph.wait_for(lambda: recorder.counts['/plant_status'] >= 200, 60, 'step 200')
         monkeypatch.setattr(recorder, 'publish_progress', lambda: None)
+        # the most it ever reported (a report already in flight may reach the plant later)
+        reported = min(recorder.counts[topic] for topic in STEP_TOPICS)
         window = int(plant.table['recorder_window'])
         assert window == RECORDER_WINDOW
-        limit = plant.recorded + window + 1  # the first step it may not integrate
-        graph.wait_for(lambda: plant.k >= limit, 60, 'the window to fill')
+
+        def limit() -> int:  # the first step the plant may not integrate
+            return int(plant.recorded) + window + 1
+        graph.wait_for(lambda: plant.k >= limit(), 60, 'the window to fill')
         deadline = time.monotonic() + 1.0
         graph.wait_for(lambda: time.monotonic() > deadline, 5, 'a second of stall')
-        assert plant.k == limit  # held there: not one step further
+        assert plant.recorded <= reported
+        assert plant.k == limit()  # held there: not one step further
         monkeypatch.undo()
         recorder.publish_progress()
         assert graph.run(None) == ''
