@@ -20,19 +20,10 @@ def loopback_only() -> bool:
     return interfaces == ['lo'] and os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'
 
 
-OS_LEVEL_MODULES = frozenset({'test_flood.py'})
-"""Modules every test of which is ``os_level`` (marked here while another change owns the file)."""
-
-
-@pytest.hookimpl(tryfirst=True)  # before -m selects on the markers
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Mark the tests of OS_LEVEL_MODULES ``os_level``; skip the tests marked ``ros`` (they start
-    rclpy) or ``dask`` (they start Dask servers on 127.0.0.1) unless the network is
-    loopback-only."""
+    """Skip the tests marked ``ros`` (they start rclpy) or ``dask`` (they start Dask servers on
+    127.0.0.1) unless the network is loopback-only."""
     del config
-    for item in items:
-        if item.path.name in OS_LEVEL_MODULES:
-            item.add_marker(pytest.mark.os_level)
     if loopback_only():
         return
     for marker, what in (('ros', 'starts rclpy'), ('dask', 'starts Dask servers')):

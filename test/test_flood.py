@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.os_level]
 
 FLOODER = Path(__file__).with_name('flooder.py')
 FLOOD_SECONDS = 10.0
