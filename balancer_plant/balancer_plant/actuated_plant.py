@@ -13,14 +13,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from balancer_plant.dynamics import Constants, forward_dynamics, rk4_step
+from balancer_plant.dynamics import Constants, accelerations, rk4_step_from, state_terms
 from balancer_plant.errors import ParameterError
 from balancer_plant.jit import jitable
 from balancer_plant.model import JointState, RobotModel, RobotParameters
 from balancer_plant.motor import (
     ActuatorParameters,
     PiVelocityServo,
-    current_step_terms,
+    current_step_decayed,
+    decay_terms,
     gearbox_joint_torque,
     pi_servo_output,
 )
@@ -49,6 +50,7 @@ def servo_period(k: Constants, motor: tuple[float, float, float, float],
     ratio, efficiency, creep = gearbox
     kp, ki, limit = gains
     h = period / substeps
+    decay = decay_terms(h / tau)  # the same every substep
     torque_sum = voltage_sum = 0.0
     saturated = False
     for _ in range(substeps):
@@ -56,21 +58,23 @@ def servo_period(k: Constants, motor: tuple[float, float, float, float],
         voltage, clipped, integrating = pi_servo_output(enabled, kp, ki, limit, integral, error)
         saturated = saturated or clipped
         speed = ratio * w2
-        # Predicted hip acceleration: V and phi' vary linearly over the substep.
-        _, alpha = forward_dynamics(
-            k, q1, q2, w1, w2, gearbox_joint_torque(ratio, efficiency, creep, kt * current,
-                                                    speed))
+        # Predicted hip acceleration: V and phi' vary linearly over the substep. The state's
+        # terms serve the RK4 step's first stage too (the same numbers, evaluated once).
+        terms = state_terms(k, q1, q2, w1, w2)
+        _, alpha = accelerations(
+            terms, gearbox_joint_torque(ratio, efficiency, creep, kt * current, speed))
         rate = 0.0
         if not clipped and enabled:
             end = voltage + h * (ki * error - kp * alpha)
             end = max(-limit, min(limit, end))
             rate = (end - voltage) / h
-        end_current, mean, supply, heat, emf = current_step_terms(
-            r, ke, tau, current, voltage, speed, h, rate, ratio * alpha)
+        end_current, mean, supply, heat, emf = current_step_decayed(
+            decay, r, ke, tau, current, voltage, speed, h, rate, ratio * alpha)
         motor_torque = kt * mean
         joint_torque = gearbox_joint_torque(ratio, efficiency, creep, motor_torque,
                                             speed + 0.5 * h * ratio * alpha)
-        n1, n2, v1, v2 = rk4_step(k, q1, q2, w1, w2, joint_torque, h)
+        a1, b1 = accelerations(terms, joint_torque)
+        n1, n2, v1, v2 = rk4_step_from(k, q1, q2, w1, w2, joint_torque, h, a1, b1)
         travel = n2 - q2
         if integrating:
             integral += velocity_command * h - travel

@@ -45,12 +45,23 @@ def bias_forces(k: Constants, q1: float, q2: float, w1: float, w2: float
             c3 * s2 * w1 * w1 + g12)
 
 
+Terms = tuple[float, float, float, float, float]
+"""(H11, H12, H22, b1, b2) at one state: :func:`state_terms`, what :func:`accelerations` solves."""
+
+
 @jitable
-def forward_dynamics(k: Constants, q1: float, q2: float, w1: float, w2: float,
-                     torque: float) -> tuple[float, float]:
-    """Joint accelerations (q1'', q2'') for a hip torque, solving eqs (1)-(2): H q'' = tau - b."""
+def state_terms(k: Constants, q1: float, q2: float, w1: float, w2: float) -> Terms:
+    """The mass matrix and the bias forces of eqs (1)-(2) at a state (all its trigonometry), so
+    that several torques at the same state cost one evaluation (:func:`accelerations`)."""
     h11, h12, h22 = mass_matrix(k, q2)
     b1, b2 = bias_forces(k, q1, q2, w1, w2)
+    return h11, h12, h22, b1, b2
+
+
+@jitable
+def accelerations(terms: Terms, torque: float) -> tuple[float, float]:
+    """Joint accelerations (q1'', q2'') for a hip torque at the state of ``terms`` (eqs (1)-(2))."""
+    h11, h12, h22, b1, b2 = terms
     r1 = -b1
     r2 = torque - b2
     det = h11 * h22 - h12 * h12
@@ -58,10 +69,25 @@ def forward_dynamics(k: Constants, q1: float, q2: float, w1: float, w2: float,
 
 
 @jitable
+def forward_dynamics(k: Constants, q1: float, q2: float, w1: float, w2: float,
+                     torque: float) -> tuple[float, float]:
+    """Joint accelerations (q1'', q2'') for a hip torque, solving eqs (1)-(2): H q'' = tau - b."""
+    return accelerations(state_terms(k, q1, q2, w1, w2), torque)
+
+
+@jitable
 def rk4_step(k: Constants, q1: float, q2: float, w1: float, w2: float, torque: float,
              dt: float) -> State:
     """One classical Runge-Kutta step of length dt (s) of eqs (1)-(2) with the torque held."""
     a1, b1 = forward_dynamics(k, q1, q2, w1, w2, torque)
+    return rk4_step_from(k, q1, q2, w1, w2, torque, dt, a1, b1)
+
+
+@jitable
+def rk4_step_from(k: Constants, q1: float, q2: float, w1: float, w2: float, torque: float,
+                  dt: float, a1: float, b1: float) -> State:
+    """:func:`rk4_step` given its first stage, the accelerations (a1, b1) at the start state
+    (a caller that already has :func:`state_terms` there saves one evaluation)."""
     h = 0.5 * dt
     v1, v2 = w1 + h * a1, w2 + h * b1
     a2, b2 = forward_dynamics(k, q1 + h * w1, q2 + h * w2, v1, v2, torque)

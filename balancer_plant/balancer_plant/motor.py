@@ -182,6 +182,20 @@ def decay_integrals(x: float) -> tuple[float, float]:
     return -math.expm1(-x) / x, (-math.expm1(-x) - x * decay) / (x * x)
 
 
+DecayTerms = tuple[float, float, float, float]
+"""(e0, e1, e0 at 2x, e^-x) for x = dt / tau: :func:`decay_terms`."""
+
+
+@jitable
+def decay_terms(x: float) -> DecayTerms:
+    """Everything :func:`current_step_terms` needs of the exponential decay over x = dt / tau
+    (L/R): :func:`decay_integrals` at x and its first at 2x, and e^-x. A function of dt and the
+    motor alone, so a caller stepping many equal dt computes it once."""
+    e0, e1 = decay_integrals(x)
+    e0_double, _ = decay_integrals(2.0 * x)
+    return e0, e1, e0_double, math.exp(-x)
+
+
 @jitable
 def current_step_terms(r: float, ke: float, tau: float, current: float, voltage: float,
                        motor_speed: float, dt: float, voltage_rate: float,
@@ -192,14 +206,22 @@ def current_step_terms(r: float, ke: float, tau: float, current: float, voltage:
     c0 + c1 t, and i(t) = c0 + c1 (t - L/R) + (i0 - c0 + c1 L/R) exp(-t R / L). Returns the
     fields of :class:`CurrentStep` in order (R, K_e, tau = L/R as :meth:`MotorParameters.as_tuple`).
     """
+    return current_step_decayed(decay_terms(dt / tau), r, ke, tau, current, voltage,
+                                motor_speed, dt, voltage_rate, motor_acceleration)
+
+
+@jitable
+def current_step_decayed(decay_of_dt: DecayTerms, r: float, ke: float, tau: float,
+                         current: float, voltage: float, motor_speed: float, dt: float,
+                         voltage_rate: float, motor_acceleration: float
+                         ) -> tuple[float, float, float, float, float]:
+    """:func:`current_step_terms` given :func:`decay_terms` of dt / tau (the same numbers)."""
+    e0, e1, e0_double, decay = decay_of_dt
     c0 = (voltage - ke * motor_speed) / r
     c1 = (voltage_rate - ke * motor_acceleration) / r
     a = c0 - c1 * tau
     b = c1
     f = current - a
-    x = dt / tau
-    e0, e1 = decay_integrals(x)
-    e0_double, _ = decay_integrals(2.0 * x)
     dt_cubed = dt * dt * dt  # a product, not **: numba and CPython round powers differently
     j0 = dt * e0
     j1 = dt * dt * e1
@@ -207,7 +229,7 @@ def current_step_terms(r: float, ke: float, tau: float, current: float, voltage:
     moment = 0.5 * a * dt * dt + b * dt_cubed / 3.0 + f * j1
     square = (a * a * dt + a * b * dt * dt + b * b * dt_cubed / 3.0
               + 2.0 * f * (a * j0 + b * j1) + f * f * dt * e0_double)
-    return (a + b * dt + f * math.exp(-x), integral / dt,
+    return (a + b * dt + f * decay, integral / dt,
             voltage * integral + voltage_rate * moment, r * square,
             ke * (motor_speed * integral + motor_acceleration * moment))
 
