@@ -12,6 +12,7 @@ from scipy.integrate import quad
 from balancer_bringup_scripts.scenario import load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_control.analysis import closed_loop_jacobian
+from balancer_control.controllers import linear_feedback
 from balancer_control.controllers.base import Reference
 from balancer_control.controllers.berkemeier_fearing import BerkemeierFearingController
 from balancer_control.controllers.grizzle import (
@@ -246,3 +247,38 @@ def test_fig14_bias_error_same_for_spong_and_bf_a_third_smaller_for_ours_and_gri
     assert errors['berkemeier_fearing'] == pytest.approx(errors['lqr'], rel=0.05)
     for ours in ('angular_momentum', 'grizzle'):
         assert 0.5 < errors[ours] / errors['lqr'] < 0.75  # "roughly one third smaller"
+
+
+@pytest.mark.parametrize('cls', [LqrController, BerkemeierFearingController])
+def test_a_memoised_design_is_the_fresh_design_and_its_inputs_tell_designs_apart(
+        cls: type[LqrController | BerkemeierFearingController]) -> None:
+    """The design memo (linear_feedback.DESIGN_MEMO_SIZE) gives what designing again gives,
+    bit for bit, and a different model, parameter or target is designed anew."""
+    linear_feedback.forget_designs()
+    first = cls(MODEL)
+    first.set_reference(Reference(-0.5))
+    assert len(linear_feedback._DESIGNS) == 1
+    second = cls(RobotModel(TABLE1_SIMULATOR))  # equal parameters, another object: memoised
+    second.set_reference(Reference(-0.5))
+    assert len(linear_feedback._DESIGNS) == 1
+    linear_feedback.forget_designs()
+    fresh = cls(MODEL)
+    fresh.set_reference(Reference(-0.5))
+    for controller in (first, second):
+        np.testing.assert_array_equal(controller.gain, fresh.gain)
+        assert controller.report() == fresh.report()
+    name = cls.parameters[0].name
+    others = [cls(MODEL, {name: 2.0 * cls.parameters[0].default}),
+              cls(RobotModel(replace(TABLE1_SIMULATOR, m2=1.1 * TABLE1_SIMULATOR.m2))),
+              cls(MODEL)]
+    for controller, target in zip(others, (-0.5, -0.5, -0.4), strict=True):
+        controller.set_reference(Reference(target))
+        assert not np.array_equal(controller.gain, fresh.gain)
+    assert len(linear_feedback._DESIGNS) == 4
+
+
+def test_a_refused_design_is_not_memoised() -> None:
+    linear_feedback.forget_designs()
+    with pytest.raises(TargetError):
+        ZeroGain(MODEL).set_reference(Reference(0.0))
+    assert not linear_feedback._DESIGNS

@@ -11,6 +11,7 @@ from scipy.optimize import brentq
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics
 from balancer_bringup_scripts.scenario import Scenario, load_scenario, parse_scenario
 from balancer_bringup_scripts.sim import simulate
+from balancer_bringup_scripts.trace import SERIES, Trace
 from balancer_plant.errors import TargetError
 from balancer_plant.model import TABLE1_SIMULATOR, RobotModel, RobotParameters
 
@@ -150,3 +151,22 @@ def test_the_robot_ends_balanced_at_the_true_target() -> None:
     assert trace.q2[-1] == pytest.approx(-math.pi / 2, abs=1e-4)
     assert trace.q1[-1] == pytest.approx(model.balanced_q1(-math.pi / 2), abs=1e-4)
     assert model.com_x(trace.q1[-1], trace.q2[-1]) == pytest.approx(0.0, abs=1e-5)
+
+
+@pytest.mark.parametrize('engine', ['python', 'compiled'])
+def test_a_trace_is_the_rows_of_one_block(engine: str) -> None:
+    """Both engines fill one (columns x samples) block in place (the compiled loop writes it
+    directly, no copy); a cut trace keeps sharing it."""
+    trace = simulate(load_scenario('straighten').with_overrides(duration=0.05), engine=engine)
+    block = trace.t.base
+    assert isinstance(block, np.ndarray)
+    assert block.shape == (len(SERIES), len(trace))
+    for index, (name, _, _) in enumerate(SERIES):
+        np.testing.assert_array_equal(getattr(trace, name), block[index])
+        assert getattr(trace, name).base is block
+    assert trace.head(3).q1.base is block
+
+
+def test_a_block_of_the_wrong_shape_is_refused() -> None:
+    with pytest.raises(ValueError, match='rows'):
+        Trace.from_block(np.zeros((len(SERIES) - 1, 4)))

@@ -38,6 +38,7 @@ import numpy.typing as npt
 
 from balancer_bringup_scripts.profile import CommandProfile
 from balancer_bringup_scripts.scenario import Scenario
+from balancer_bringup_scripts.trace import SERIES
 from balancer_control.actuator_path import actuator_path_step
 from balancer_control.controllers.laws import law_torque
 from balancer_control.observer import observer_step
@@ -68,8 +69,9 @@ CONFIG_INTS = 14
 STATE_FLOATS = 19
 B_OBSERVER_STARTED, B_PATH_STARTED, B_SWITCHED_OFF, B_SERVO_ENABLED = range(4)
 STATE_INTS = 4
-COLUMNS = 20
-"""Trace columns the loop writes, in sim.py's row order (SimulationRun.columns)."""
+COLUMNS = len(SERIES)
+"""Trace columns the loop writes: ``out`` is the trace's block (:func:`trace.allocate_block`),
+one row per column of SERIES in its order."""
 SINGULAR = -1
 """:func:`run_loop`'s code for a law that refused the state (Grizzle's singularity)."""
 

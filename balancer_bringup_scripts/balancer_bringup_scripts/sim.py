@@ -38,7 +38,7 @@ import numpy.typing as npt
 
 from balancer_bringup_scripts import fast_sim
 from balancer_bringup_scripts.scenario import Scenario
-from balancer_bringup_scripts.trace import StepWindow, Trace
+from balancer_bringup_scripts.trace import StepWindow, Trace, allocate_block
 from balancer_control.control_stage import ControlStage
 from balancer_control.controllers.base import Reference
 from balancer_control.sensor_stage import SensorStage
@@ -131,18 +131,14 @@ class SimulationRun:
         self.model = self.plant.model
         self.period = scenario.control_period
         self.samples = round(scenario.duration / self.period) + 1
-        self.trace = Trace.allocate(
-            self.samples, scenario=scenario.name, controller=scenario.controller,
+        self.block = allocate_block(self.samples)
+        """The trace's columns as rows (SERIES order): the compiled loop writes them in place."""
+        self.trace = Trace.from_block(
+            self.block, scenario=scenario.name, controller=scenario.controller,
             step=step_window(scenario), tracking_window=scenario.tracking_window,
             link_lengths=(scenario.robot.l1, scenario.robot.l2),
             extra={'imperfections': scenario.imperfections.describe()})
-        trace = self.trace
-        self.columns = (trace.t, trace.q1, trace.q2, trace.q1_dot, trace.q2_dot,
-                        trace.q1_measured, trace.q2_measured, trace.q1_dot_estimated,
-                        trace.q2_dot_estimated, trace.q2_ref, trace.q2_ref_dot, trace.q1_ref,
-                        trace.torque, trace.hip_torque, trace.voltage, trace.current,
-                        trace.saturated, trace.late_commands, trace.missing_commands,
-                        trace.safe_state)
+        self.columns = tuple(self.block)
         self.reference: Reference | None = None
         self.q1_ref = 0.0
         self.progress = progress
@@ -228,7 +224,7 @@ class SimulationRun:
                 break
             if self.progress is not None:
                 self.progress(n / self.samples)
-        loop.finish(n)
+        loop.finish()
         if code == fast_sim.SINGULAR:
             self.replay(plan, n, loop.law_state, loop.estimate(n))
             raise BalancerError(f'the compiled law refused sample {n} and the Python law did '
@@ -342,7 +338,7 @@ class CompiledLoop:
         self.row_of = plan.row_of
         self.law_state = controller.law_state()
         self.law_before = self.law_state.copy()
-        self.out = np.zeros((fast_sim.COLUMNS, samples))
+        self.out = run.block
 
     def run(self, start: int, stop: int) -> tuple[int, int]:
         """Periods start..stop-1 compiled; (where it stopped, FALL_* or SINGULAR code)."""
@@ -357,12 +353,9 @@ class CompiledLoop:
         """The estimate handed to the law at sample k (the loop stores it before the law)."""
         return JointState(*self.out[5:9, k].tolist())
 
-    def finish(self, reached: int) -> None:
-        """Copy rows 0..reached-1 into the trace and the final state into the stages."""
+    def finish(self) -> None:
+        """Copy the final state into the stages (the loop wrote the trace in place)."""
         run = self.run_
-        rows = slice(0, reached)
-        for index, column in enumerate(run.columns):
-            column[rows] = self.out[index, rows]
         state = JointState(*self.state[:4].tolist())
         source = run.plant.plant
         if isinstance(source, ServoPlant):

@@ -45,6 +45,12 @@ MAX_STEPS = 1_000_000
 again); 1000 s at the paper's 1 ms period. A longer experiment is several runs."""
 
 
+def allocate_block(samples: int) -> npt.NDArray[np.float64]:
+    """Zeros for every column of a ``samples``-row trace, one row per column of :data:`SERIES`:
+    one allocation, and what the offline simulator's compiled loop writes into directly."""
+    return np.zeros((len(SERIES), samples))
+
+
 @dataclass
 class StepWindow:
     """A setpoint step to analyse: ``start`` to ``end`` (s), q2 from ``initial`` to ``target``."""
@@ -108,8 +114,16 @@ class Trace:
 
     @classmethod
     def allocate(cls, samples: int, **meta: object) -> Trace:
-        """A trace of ``samples`` rows of zeros, to be filled in place and cut by :meth:`head`."""
-        columns = {name: np.zeros(samples) for name, _, _ in SERIES}
+        """A trace of ``samples`` rows of zeros, to be filled in place and cut by :meth:`head`;
+        its columns are the rows of one block (:func:`allocate_block`)."""
+        return cls.from_block(allocate_block(samples), **meta)
+
+    @classmethod
+    def from_block(cls, block: npt.NDArray[np.float64], **meta: object) -> Trace:
+        """A trace whose columns are the rows of ``block`` (:data:`SERIES` order), no copy."""
+        if block.ndim != 2 or len(block) != len(SERIES):
+            raise ValueError(f'a trace block has {len(SERIES)} rows, got shape {block.shape}')
+        columns = {name: row for (name, _, _), row in zip(SERIES, block, strict=True)}
         return cls(**columns, **meta)  # type: ignore[arg-type]
 
     def head(self, samples: int) -> Trace:

@@ -13,8 +13,10 @@ upright leaves the region of attraction).
 
 from __future__ import annotations
 
+import math
 from abc import abstractmethod
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,6 +39,32 @@ def linear_feedback_torque(tau_eq: float, k1: float, k2: float, k3: float, k4: f
     return tau_eq - (k1 * (q1 - q1d) + k2 * (q2 - q2d) + k3 * w1 + k4 * w2)
 
 
+@dataclass(frozen=True)
+class LinearDesign:
+    """One retargeting's result: the gain row, the target's q1d and tau_eq, the slowest pole."""
+
+    gain: tuple[float, ...]
+    q1d: float
+    tau_eq: float
+    slowest_pole: float
+
+
+DESIGN_MEMO_SIZE = 4096
+"""Designs kept per process (the oldest goes first). A design is a pure function of the
+controller class, the model's parameters, the controller's parameters and the target q2d (its
+sign too, for q2d = -0.0), so a repeated run (the robustness benchmark's thousands, a sweep, a
+bench's best of N) reuses the Riccati or Ackermann solve (2-3 ms, more with OpenBLAS threads
+spinning on a loaded machine) instead of redoing it; refusals are not kept, they raise again."""
+
+_DESIGNS: dict[tuple[Any, ...], LinearDesign] = {}
+
+
+def forget_designs() -> None:
+    """Empty the design memo: the next retargeting designs again, as a process's first run
+    does (what the benchmark's first-run figures time)."""
+    _DESIGNS.clear()
+
+
 class LinearFeedbackController(Controller):
     """tau = tau_eq - K x~ about the balanced configuration of q2d; subclasses design K."""
 
@@ -53,21 +81,37 @@ class LinearFeedbackController(Controller):
 
     @abstractmethod
     def design_gain(self, lin: Linearisation) -> FloatArray:
-        """The gain row K (shape (4,)) for a linearisation; raise TargetError if impossible."""
+        """The gain row K (shape (4,)) for a linearisation; raise TargetError if impossible.
+
+        A function of ``lin`` and ``self.params`` alone: its result is memoised on them
+        (:data:`DESIGN_MEMO_SIZE`)."""
 
     def _retarget(self, reference: Reference) -> None:
         if reference.q2 == self._gains_q2d:
             return
-        lin = linearise(self.model, reference.q2)
+        key = (type(self), self.model.parameters, tuple(sorted(self.params.items())),
+               reference.q2, math.copysign(1.0, reference.q2))
+        design = _DESIGNS.get(key)
+        if design is None:
+            design = self._design(reference.q2)
+            if len(_DESIGNS) >= DESIGN_MEMO_SIZE:
+                del _DESIGNS[next(iter(_DESIGNS))]
+            _DESIGNS[key] = design
+        self.gain = np.array(design.gain)
+        self.q1d, self.q2d, self.tau_eq = design.q1d, reference.q2, design.tau_eq
+        self.slowest_pole = design.slowest_pole
+        self._gains_q2d = reference.q2
+
+    def _design(self, q2d: float) -> LinearDesign:
+        """Linearise about q2d, design K, check that A - B K is stable (TargetError if not)."""
+        lin = linearise(self.model, q2d)
         gain = self.design_gain(lin)
         poles = np.linalg.eigvals(lin.A - np.outer(lin.B, gain))
         if not np.all(np.isfinite(gain)) or np.max(poles.real) >= 0.0:
-            raise TargetError(f'{self.name}: q2d = {reference.q2:.6g} rad: the designed gain does '
+            raise TargetError(f'{self.name}: q2d = {q2d:.6g} rad: the designed gain does '
                               f'not stabilise the linearisation (poles {np.round(poles, 3)})')
-        self.gain = gain
-        self.q1d, self.q2d, self.tau_eq = lin.coefficients.q1d, reference.q2, lin.tau_eq
-        self.slowest_pole = float(np.max(poles.real))
-        self._gains_q2d = reference.q2
+        return LinearDesign(tuple(gain.tolist()), lin.coefficients.q1d, lin.tau_eq,
+                            float(np.max(poles.real)))
 
     def torque(self, state: JointState) -> float:
         """tau = tau_eq - K x~ (setpoint regulation about the current target)."""
