@@ -36,12 +36,15 @@ def sim_speed(result: dict[str, Any]) -> list[str]:
              'python and compiled engines:',
              *table(('controller', 'perfect', 'us/period', 'compiled', 'us/period',
                      'imperfect', 'us/period', 'compiled', 'us/period'), rows)]
-    cpu = [(name, cases.get('compiled', {}).get('rtf_cpu_best', '-'),
-            cases.get('imperfect_compiled', {}).get('rtf_cpu_best', '-'))
+    cpu = [(name, *(cases.get(case, {}).get(key, '-')
+                    for key in ('rtf_cpu_best', 'rtf_first_best')
+                    for case in ('compiled', 'imperfect_compiled')))
            for name, cases in result['controllers'].items()]
     lines += ['', 'compiled engine on CPU time (simulated s / process CPU s, best of N; what the '
-              'wall figures become on an idle core):',
-              *table(('controller', 'perfect', 'imperfect'), cpu)]
+              'wall figures become on an idle core), and first runs (wall; the gain designs not '
+              'memoised, as in one balancer-sim run; the table above: repeated runs):',
+              *table(('controller', 'perfect cpu', 'imperfect cpu', 'perfect first',
+                      'imperfect first'), cpu)]
     jit = result.get('jit', {})
     if jit.get('status') == 'ok':
         lines += ['', 'compiled engine, one-off costs in a fresh process (angular_momentum, '

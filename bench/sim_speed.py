@@ -34,6 +34,7 @@ from balancer_bringup_scripts.scenario import Scenario
 from balancer_bringup_scripts.sim import build_stages, simulate
 from balancer_bringup_scripts.trace import Trace
 from balancer_control.controllers.base import Reference
+from balancer_control.controllers.linear_feedback import forget_designs
 from balancer_control.registry import CONTROLLERS
 from balancer_plant.jit import CACHE_ENV, numba_available
 from balancer_plant.model import JointState
@@ -73,21 +74,32 @@ def time_simulate(scenario: Scenario, repeat: int, engine: str = 'python') -> di
 
 
 def time_compiled(scenario: Scenario, repeat: int) -> dict[str, Any]:
-    """The compiled engine's real-time factor (after one untimed call that compiles or loads
-    the kernel), or why it cannot run."""
+    """The compiled engine's real-time factor, or why it cannot run.
+
+    After one untimed call (it compiles or loads the kernel), best of ``repeat``: repeated runs
+    (``rtf_best``, on wall time, and ``rtf_cpu_best`` on process CPU time), as a sweep or the
+    robustness benchmark makes them, the linear controllers' gain designs memoised; and first
+    runs (``rtf_first_best``: the design memo emptied before each, as in a fresh
+    ``balancer-sim run`` once the kernel is loaded).
+    """
     reason = fast_sim.compile_reason(scenario)
     if reason or not numba_available():
         return {'status': 'skipped', 'reason': reason or 'numba is not installed'}
     simulate(scenario, engine='compiled')
     result = time_simulate(scenario, repeat, engine='compiled')
     if 'simulated_s' in result:  # CPU time too: on a loaded machine wall time is not ours alone
-        cpu = math.inf
+        cpu = first = math.inf
         for _ in range(repeat):
             begin = time.process_time()
             simulate(scenario, engine='compiled')
             cpu = min(cpu, time.process_time() - begin)
-        result['cpu_best_s'] = cpu
-        result['rtf_cpu_best'] = result['simulated_s'] / cpu if cpu > 0.0 else math.inf
+            forget_designs()
+            begin = time.perf_counter()
+            simulate(scenario, engine='compiled')
+            first = min(first, time.perf_counter() - begin)
+        seconds = result['simulated_s']
+        result.update(cpu_best_s=cpu, rtf_cpu_best=seconds / cpu if cpu > 0.0 else math.inf,
+                      first_best_s=first, rtf_first_best=seconds / first)
     return result
 
 

@@ -50,6 +50,11 @@ def test_smoke_run_writes_json_with_every_section(tmp_path: Path,
     assert {'perfect', 'imperfect', 'compiled', 'imperfect_compiled'} <= set(
         speed['controllers']['angular_momentum'])
     assert 'rtf_best' in speed['controllers']['angular_momentum']['perfect']
+    for case in ('compiled', 'imperfect_compiled'):  # repeated runs, CPU time and first runs
+        compiled = speed['controllers']['lqr'][case]
+        assert compiled['status'] == 'skipped' or {'rtf_best', 'rtf_cpu_best',
+                                                   'rtf_first_best'} <= set(compiled)
+    assert 'imperfect first' in printed
     steps = results['step_cost']['controllers']['angular_momentum']
     assert {'steady', 'new_setpoint', 'trajectory'} <= set(steps)
     assert {'sim_perfect', 'sim_imperfect', 'bag'} <= set(results['scaling'])
