@@ -31,13 +31,28 @@ def bag_round_trip() -> None:
         shutil.rmtree(folder, ignore_errors=True)
 
 
+COMPILED_RUNS = 20
+"""Runs per compiled case: one compiled 10 s run is a few ms, too short to profile alone."""
+
+
+def compiled_runs(controller: str, imperfect: bool) -> Callable[[], object]:
+    """:data:`COMPILED_RUNS` repeated compiled runs (the kernel loaded by an untimed run first,
+    in :func:`main`; the linear designs memoised after the first: a sweep's view)."""
+    scenario = straighten(controller=controller, imperfect=imperfect, duration=10.0)
+    return lambda: [simulate(scenario, engine='compiled') for _ in range(COMPILED_RUNS)]
+
+
 CASES: dict[str, Callable[[], object]] = {
     'perfect': lambda: simulate(straighten(duration=10.0), engine='python'),
-    'imperfect': lambda: simulate(straighten(imperfect=True, duration=10.0)),
+    'imperfect': lambda: simulate(straighten(imperfect=True, duration=10.0), engine='python'),
     'lqr': lambda: simulate(straighten(controller='lqr', duration=10.0), engine='python'),
+    'compiled': compiled_runs('angular_momentum', imperfect=False),
+    'compiled_imperfect': compiled_runs('angular_momentum', imperfect=True),
+    'compiled_lqr_imperfect': compiled_runs('lqr', imperfect=True),
     'bag': bag_round_trip,
 }
-"""Profiled work by name: 10 s straightening runs, and a bag round trip."""
+"""Profiled work by name: 10 s straightening runs (Python engine; ``compiled*``: the compiled
+engine, :data:`COMPILED_RUNS` runs), and a bag round trip."""
 
 
 def main() -> int:
@@ -46,6 +61,8 @@ def main() -> int:
     parser.add_argument('case', choices=sorted(CASES))
     parser.add_argument('--top', type=int, default=15)
     args = parser.parse_args()
+    if args.case.startswith('compiled'):
+        simulate(straighten(duration=0.01), engine='compiled')  # load the kernel, untimed
     profiler = cProfile.Profile()
     profiler.runcall(CASES[args.case])
     stats = pstats.Stats(profiler)
