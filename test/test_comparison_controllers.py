@@ -268,7 +268,7 @@ def test_a_memoised_design_is_the_fresh_design_and_its_inputs_tell_designs_apart
         np.testing.assert_array_equal(controller.gain, fresh.gain)
         assert controller.report() == fresh.report()
     name = cls.parameters[0].name
-    others = [cls(MODEL, {name: 2.0 * cls.parameters[0].default}),
+    others = [cls(MODEL, {name: 2.0 * float(cls.parameters[0].default)}),
               cls(RobotModel(replace(TABLE1_SIMULATOR, m2=1.1 * TABLE1_SIMULATOR.m2))),
               cls(MODEL)]
     for controller, target in zip(others, (-0.5, -0.5, -0.4), strict=True):
