@@ -10,7 +10,8 @@ steps without their own command in time (late or missing), the command latency (
 time from publishing a state to receiving its command), and the settling time beside the offline
 run's at the same rate. "Late" means the command arrived after the plant had integrated its step,
 i.e. the loop's round trip took longer than one period. ``--busy`` runs a CPU-bound process (a
-Python busy loop) beside every run: issue 13 asks real time to hold with one. The last lines name,
+Python busy loop at nice 0) beside every run: issue 13 asks real time to hold with one. The graph
+runs at the nice value balancer-bringup gives a real-time run (``--nice``). The last lines name,
 per layout, the highest rate whose late share stays under 1 %.
 """
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
+import os
 import sys
 import tempfile
 from dataclasses import replace
@@ -28,6 +30,7 @@ from typing import Any
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import graph_params
 from balancer_bringup_scripts.metrics import compute_metrics
+from balancer_bringup_scripts.priority import REALTIME_NICE, raise_priority, this_process_threads
 from balancer_bringup_scripts.ros.graph import run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
@@ -40,7 +43,10 @@ LATE_LIMIT = 0.01
 
 
 def busy_loop() -> None:
-    """A CPU-bound neighbour: spins until terminated."""
+    """A CPU-bound neighbour at the normal priority (nice 0, not this bench's): spins until
+    terminated."""
+    for thread in this_process_threads():
+        os.setpriority(os.PRIO_PROCESS, thread, 0)
     while True:
         pass
 
@@ -66,7 +72,8 @@ def rate_case(rate: float, duration: float, *, single_process: bool) -> dict[str
 
 def run(rates: list[float], duration: float, busy: bool) -> dict[str, Any]:
     """Every layout at every rate (a busy neighbour beside each run if ``busy``)."""
-    out: dict[str, Any] = {'duration_s': duration, 'busy_neighbour': busy, 'offline': {},
+    out: dict[str, Any] = {'duration_s': duration, 'busy_neighbour': busy,
+                           'nice': os.getpriority(os.PRIO_PROCESS, 0), 'offline': {},
                            'cases': {label: [] for label, _ in LAYOUTS}}
     for rate in rates:
         offline = compute_metrics(simulate(scenario_at(rate, duration), engine='python'))
@@ -102,8 +109,9 @@ def line(label: str, case: dict[str, Any], offline_settling: float | None) -> st
 
 def table(out: dict[str, Any]) -> list[str]:
     """The printed lines: one row per layout and rate, then the highest rate that holds."""
-    neighbour = ', a CPU-bound process beside it' if out['busy_neighbour'] else ''
-    lines = [f"straighten in real time, {out['duration_s']:g} s, recording{neighbour}", '',
+    neighbour = ', a CPU-bound process (nice 0) beside it' if out['busy_neighbour'] else ''
+    lines = [f"straighten in real time, {out['duration_s']:g} s, recording, graph at nice "
+             f"{out['nice']}{neighbour}", '',
              f"{'layout':20s} {'rate Hz':>7s} {'late %':>7s} {'p50 ms':>7s} {'p99 ms':>7s} "
              f"{'max ms':>8s} {'settle s':>9s} {'offline s':>9s}"]
     for label, cases in out['cases'].items():
@@ -126,8 +134,14 @@ def main() -> None:
                         help='simulated (= wall) s of each run (default 5)')
     parser.add_argument('--busy', action='store_true',
                         help='run a CPU-bound process beside every run')
+    parser.add_argument('--nice', type=int, default=REALTIME_NICE,
+                        help=f'the graph\'s nice value, as balancer-bringup sets it in real time '
+                             f'(default {REALTIME_NICE}; 0: the normal priority)')
     parser.add_argument('--json', help='write the results here')
     args = parser.parse_args()
+    warning = raise_priority(args.nice)
+    if warning:
+        print(f'warning: {warning}', file=sys.stderr)
     try:
         rates = [float(text) for text in args.rates.split(',')]
     except ValueError:

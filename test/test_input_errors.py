@@ -197,6 +197,8 @@ def test_bringup_checks_its_outputs_before_the_run(tmp_path: Path) -> None:
         bringup_prepare('straighten', '--no-bag', '--json', '/dev/full')
     with pytest.raises(BalancerError, match='--watchdog'):
         bringup_prepare('straighten', '--no-bag', '--watchdog', 'nan')
+    with pytest.raises(BalancerError, match=r'--nice must be in -20\.\.19, got 30'):
+        bringup_prepare('straighten', '--no-bag', '--nice', '30')
 
 
 # --- repair -----------------------------------------------------------------------------------

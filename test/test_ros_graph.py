@@ -216,6 +216,39 @@ def open_ended_bringup(bag: Path) -> tuple[subprocess.Popen[str], list[str]]:
     return bringup, children
 
 
+def thread_nice_values(pid: str) -> set[int]:
+    """The nice value of every thread of process ``pid`` (field 19 of /proc/PID/task/TID/stat)."""
+    values = set()
+    for stat in Path(f'/proc/{pid}/task').glob('*/stat'):
+        values.add(int(stat.read_text().rsplit(')', 1)[1].split()[16]))
+    return values
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason='lowering a nice value needs CAP_SYS_NICE')
+def test_a_real_time_graph_runs_every_node_thread_at_the_raised_priority(tmp_path: Path) -> None:
+    """Real time asks for nice -10 (balancer_bringup_scripts.priority) before rclpy starts, so
+    the bringup's threads and every thread of every node process run ahead of other busy
+    processes; lockstep leaves the priority alone."""
+    bringup = subprocess.Popen(
+        [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', 'straighten',
+         '--mode', 'realtime', '--duration', '0', '--no-bag', '--quiet'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    try:
+        deadline, children = time.monotonic() + 60.0, list[str]()
+        while len(children) < 4 and time.monotonic() < deadline and bringup.poll() is None:
+            time.sleep(0.1)
+            children = subprocess.run(['pgrep', '-P', str(bringup.pid)], capture_output=True,
+                                      text=True, check=False).stdout.split()
+        assert len(children) == 4, children
+        time.sleep(1.0)  # the children's DDS threads exist once their nodes do
+        for pid in [str(bringup.pid), *children]:
+            assert thread_nice_values(pid) == {-10}, pid
+    finally:
+        bringup.send_signal(signal.SIGINT)
+        output, _ = bringup.communicate(timeout=60)
+    assert 'cannot raise the priority' not in output
+
+
 @pytest.mark.os_level
 def test_a_killed_sensor_process_ends_the_run_with_exit_3_and_an_intact_bag(
         tmp_path: Path) -> None:

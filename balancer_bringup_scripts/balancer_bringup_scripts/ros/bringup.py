@@ -42,6 +42,7 @@ from balancer_bringup_scripts.graph_params import (
     read_params_yaml,
 )
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
+from balancer_bringup_scripts.priority import NICE_RANGE, REALTIME_NICE, raise_priority
 from balancer_bringup_scripts.ros.graph import NodeInputError, RunResult, link_summary, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_plant.errors import BalancerError
@@ -81,6 +82,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--duration', type=float, help='simulated time (s); 0 runs until Ctrl-C')
     parser.add_argument('--single-process', action='store_true',
                         help='all nodes in this process, one EventsExecutor')
+    parser.add_argument('--nice', type=int, metavar='N',
+                        help=f'scheduling priority of the graph (Linux nice, '
+                             f'{NICE_RANGE[0]}..{NICE_RANGE[1]}; lower runs first): real time '
+                             f'asks for {REALTIME_NICE} by default, so that other busy processes '
+                             f'do not delay the loop (needs CAP_SYS_NICE, else a warning); '
+                             f'lockstep leaves it as it is')
     parser.add_argument('--json', metavar='FILE', help='also write the metrics as JSON')
     parser.add_argument('--quiet', action='store_true', help='no progress line')
     add_link_arguments(parser)
@@ -111,6 +118,8 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path | Non
         raise ScenarioError('--duration must be finite')
     if args.no_bag and args.bag:
         raise ScenarioError('--bag and --no-bag exclude each other')
+    if args.nice is not None and not NICE_RANGE[0] <= args.nice <= NICE_RANGE[1]:
+        raise ScenarioError(f'--nice must be in {NICE_RANGE[0]}..{NICE_RANGE[1]}, got {args.nice}')
     stamp = time.strftime('%Y%m%d-%H%M%S')
     bag = Path(args.bag) if args.bag else Path('out') / scenario.name / f'bag-{stamp}'
     if args.json:
@@ -148,6 +157,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BalancerError as error:
         print(f'error: {error}', file=sys.stderr)
         return 2
+    realtime = params[PLANT]['mode'] == 'realtime'
+    nice = args.nice if args.nice is not None else REALTIME_NICE if realtime else None
+    if nice is not None:  # before rclpy starts: its threads and every node process inherit it
+        warning = raise_priority(nice)
+        if warning:
+            print(f'warning: {warning}', file=sys.stderr)
     long_run = scenario.duration / scenario.control_period > 2000 and not args.quiet
     label = f'{scenario.name} [{params[CONTROLLER]["controller"]}, {params[PLANT]["mode"]}]'
     try:
