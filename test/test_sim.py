@@ -12,6 +12,7 @@ from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics
 from balancer_bringup_scripts.scenario import Scenario, load_scenario, parse_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_bringup_scripts.trace import SERIES, Trace
+from balancer_plant import jit
 from balancer_plant.errors import TargetError
 from balancer_plant.model import TABLE1_SIMULATOR, RobotModel, RobotParameters
 
@@ -153,7 +154,9 @@ def test_the_robot_ends_balanced_at_the_true_target() -> None:
     assert model.com_x(trace.q1[-1], trace.q2[-1]) == pytest.approx(0.0, abs=1e-5)
 
 
-@pytest.mark.parametrize('engine', ['python', 'compiled'])
+@pytest.mark.parametrize('engine', [
+    'python', pytest.param('compiled', marks=pytest.mark.skipif(
+        not jit.numba_available(), reason='numba is not installed'))])
 def test_a_trace_is_the_rows_of_one_block(engine: str) -> None:
     """Both engines fill one (columns x samples) block in place (the compiled loop writes it
     directly, no copy); a cut trace keeps sharing it."""
