@@ -47,6 +47,7 @@ from balancer_msgs.srv import ControllerStatus
 from balancer_plant.errors import TargetError
 from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
 from balancer_plant.param_tree import flatten
+from balancer_plant.ros import diagnostics
 from balancer_plant.ros.conversions import joint_state, message_fields, stamp
 from balancer_plant.ros.diagnostics import REPORT_BURST
 from balancer_plant.ros.plant_node import PlantNode, main
@@ -434,11 +435,15 @@ def test_a_second_estimate_for_a_stamp_that_disagrees_is_flagged_and_not_answere
 
 
 @ros
-def test_refusals_between_valid_inputs_are_reported_at_a_bounded_rate(probe: Probe) -> None:
+def test_refusals_between_valid_inputs_are_reported_at_a_bounded_rate(
+        probe: Probe, monkeypatch: pytest.MonkeyPatch) -> None:
     """Issue 14: a stranger's bad estimates between the graph's own end and start a streak each
     time; at most REPORT_BURST reports go out at once, the rest are counted (``unreported``) in a
     report the once-a-second flush sends. A refused estimate changes nothing: every valid one is
-    answered."""
+    answered. The refill rate is lowered to 1 report per second for the test: on a slow host the
+    probe's executor delivers the 120 messages over several seconds, and 10 a second would then
+    report each refusal on its own (a rate, not the burst, is what the arrival speed decides)."""
+    monkeypatch.setattr(diagnostics, 'REPORTS_PER_SECOND', 1.0)
     controller(probe)
     commands = probe.listen('/hip_command', HipCommand)
     bad = 3 * REPORT_BURST

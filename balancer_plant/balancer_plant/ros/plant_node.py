@@ -215,9 +215,10 @@ class PlantNode(Node):
         """Step k's state: fall check, then /clock, /joint_states (and markers)."""
         if self.k >= self.samples:
             self.phase = 'done'
-            self.get_logger().info(f'run complete: {self.k} steps; late commands {self.late}, '
-                                   f'missing commands '
-                                   f'{self.realtime.missing_at_end(self.k)}')
+            counts = ('' if self.lockstep else  # lockstep: every step had its own command
+                      f'; late commands {self.late}, missing commands '
+                      f'{self.realtime.missing_at_end(self.k)}')
+            self.get_logger().info(f'run complete: {self.k} steps{counts}')
             return
         state = self.stage.state
         t, ns = self._t(self.k)
