@@ -13,6 +13,10 @@ from balancer_bringup_scripts.scenario import load_scenario
 from balancer_bringup_scripts.sim import simulate
 from balancer_control.analysis import closed_loop_jacobian
 from balancer_control.controllers import linear_feedback
+from balancer_control.controllers.angular_momentum import (
+    AngularMomentum2012Controller,
+    AngularMomentumController,
+)
 from balancer_control.controllers.base import Reference
 from balancer_control.controllers.berkemeier_fearing import BerkemeierFearingController
 from balancer_control.controllers.grizzle import (
@@ -282,3 +286,19 @@ def test_a_refused_design_is_not_memoised() -> None:
     with pytest.raises(TargetError):
         ZeroGain(MODEL).set_reference(Reference(0.0))
     assert not linear_feedback._DESIGNS
+
+
+def test_a_subclass_that_changes_the_law_has_no_compiled_law() -> None:
+    """The compiled law belongs to the class that defines it and to subclasses that keep the
+    methods it reproduces (Controller.LAW_METHODS): overriding one of them runs in Python."""
+    class Louder(AngularMomentumController):
+        def torque(self, state: JointState) -> float:
+            return 2.0 * super().torque(state)
+
+    assert AngularMomentumController.has_compiled_law()
+    assert AngularMomentum2012Controller.has_compiled_law()  # its own law
+    assert LqrController.has_compiled_law()  # a design of K alone keeps the linear law
+    assert not Louder.has_compiled_law()
+    louder = Louder(RobotModel(TABLE1_SIMULATOR))
+    louder.set_reference(Reference(q2=0.0))
+    assert louder.compiled_law() is None

@@ -116,16 +116,10 @@ class AngularMomentumController(Controller):
         self._last = {'L': big_l, 'L_ref': self.l_ref, 'X': x, 'X_dot': x_dot, 'torque': tau}
         return tau
 
-    @classmethod
-    def has_compiled_law(cls) -> bool:
-        """True unless a subclass changes the law (e.g. adds an observer)."""
-        return cls._uses(AngularMomentumController, 'torque', '_hip_term', 'compiled_law')
+    LAW_METHODS: ClassVar[tuple[str, ...]] = ('torque', '_hip_term')
 
-    def compiled_law(self) -> CompiledLaw | None:
-        """Eq (12) with this reference's gains (None for a subclass that changes the law)."""
-        self.require_reference()
-        if not self.has_compiled_law():
-            return None
+    def _compiled_law(self) -> CompiledLaw:
+        """Eq (12) with this reference's gains."""
         return CompiledLaw(LAW_ANGULAR_MOMENTUM, (self.kp, self.kd, self.kdd, self.ks,
                                                   self.l_ref, self.q2d, 0.0, 0.0))
 
@@ -155,16 +149,8 @@ class AngularMomentum2012Controller(AngularMomentumController):
         """The feed-forward gravity torque of the target configuration, tau_g^d of eq (9)."""
         return self.hip_feedforward
 
-    @classmethod
-    def has_compiled_law(cls) -> bool:
-        """True unless a subclass changes the law."""
-        return cls._uses(AngularMomentum2012Controller, 'torque', '_hip_term', 'compiled_law')
-
-    def compiled_law(self) -> CompiledLaw | None:
+    def _compiled_law(self) -> CompiledLaw:
         """Eq (11) with this reference's gains and tau_g^d."""
-        self.require_reference()
-        if not self.has_compiled_law():
-            return None
         return CompiledLaw(LAW_ANGULAR_MOMENTUM_2012, (self.kp, self.kd, self.kdd, 0.0,
                                                        self.l_ref, self.q2d,
                                                        self.hip_feedforward, 0.0))

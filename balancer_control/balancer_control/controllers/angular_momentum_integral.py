@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -128,17 +128,10 @@ class AngularMomentumIntegralController(AngularMomentumController):
         foot, hip = self.disturbance
         return integral_hip_term(super()._hip_term(state), self.kd, foot, hip)
 
-    @classmethod
-    def has_compiled_law(cls) -> bool:
-        """True unless a subclass changes the law."""
-        return cls._uses(AngularMomentumIntegralController, 'torque', '_hip_term',
-                         'compiled_law', 'law_state', 'load_law_state')
+    LAW_METHODS: ClassVar[tuple[str, ...]] = ('torque', '_hip_term', 'law_state', 'load_law_state')
 
-    def compiled_law(self) -> CompiledLaw | None:
+    def _compiled_law(self) -> CompiledLaw:
         """Eq (12)'s gains with ko; the observer's state goes in :meth:`law_state`."""
-        self.require_reference()
-        if not self.has_compiled_law():
-            return None
         return CompiledLaw(LAW_ANGULAR_MOMENTUM_INTEGRAL, (self.kp, self.kd, self.kdd, self.ks,
                                                            self.l_ref, self.q2d,
                                                            self.observer_gain, 0.0))

@@ -138,19 +138,41 @@ class Controller(ABC):
     def reset(self) -> None:  # noqa: B027 - a hook: most controllers have no state to clear
         """Clear internal state (integrators, observers); stateless controllers have none."""
 
+    LAW_METHODS: ClassVar[tuple[str, ...]] = ()
+    """The methods a compiled law (:meth:`_compiled_law`) reproduces: a subclass that overrides
+    one of them, or ``compiled_law``, changes the law and runs in Python."""
+
+    @classmethod
+    def _law_owner(cls) -> type[Controller] | None:
+        """The class whose :meth:`_compiled_law` this one inherits (None: no compiled law)."""
+        return next((c for c in cls.__mro__
+                     if c is not Controller and '_compiled_law' in vars(c)), None)
+
     @classmethod
     def has_compiled_law(cls) -> bool:
-        """Whether :meth:`compiled_law` gives a law (False: the simulator runs it in Python)."""
-        return False
+        """Whether :meth:`compiled_law` gives a law (False: the simulator runs it in Python):
+        this class uses its law owner's definitions of every method the law reproduces."""
+        owner = cls._law_owner()
+        return owner is not None and all(
+            getattr(cls, name) is getattr(owner, name)
+            for name in ('compiled_law', *owner.LAW_METHODS))
 
     def compiled_law(self) -> CompiledLaw | None:
         """The law for the current reference as plain numbers, for the compiled simulator loop.
 
-        None (the default) means this controller has no compiled law (e.g. it has internal
-        state), so the simulator runs it in Python. A law given here must compute exactly what
-        :meth:`torque` computes, by calling the same scalar functions.
+        None means this controller has no compiled law (none is defined, or a subclass changed
+        the law), so the simulator runs it in Python. A law given here must compute exactly
+        what :meth:`torque` computes, by calling the same scalar functions.
         """
-        return None
+        if self._law_owner() is None:
+            return None
+        self.require_reference()
+        return self._compiled_law() if self.has_compiled_law() else None
+
+    def _compiled_law(self) -> CompiledLaw:
+        """The numbers of the compiled law, for a controller that defines one (its subclasses
+        inherit it while they keep :data:`LAW_METHODS`)."""
+        raise NotImplementedError(f'{self.name} defines no compiled law')
 
     def law_state(self) -> npt.NDArray[np.float64]:
         """The compiled law's internal state (:data:`LAW_STATE_SLOTS` numbers; zeros for a
@@ -159,11 +181,6 @@ class Controller(ABC):
 
     def load_law_state(self, state: npt.NDArray[np.float64]) -> None:  # noqa: B027 - a hook
         """Take back the compiled loop's law state (stateless laws have none)."""
-
-    @classmethod
-    def _uses(cls, owner: type, *names: str) -> bool:
-        """Whether this class uses ``owner``'s definitions of these methods (no override)."""
-        return all(getattr(cls, name) is getattr(owner, name) for name in names)
 
     @abstractmethod
     def _retarget(self, reference: Reference) -> None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 from balancer_control.controllers.base import (
     LAW_GRIZZLE,
@@ -194,16 +194,10 @@ class GrizzleController(Controller):
         self._last = {'y': y0, 'y_dot': y1, 'y_ddot': y2, 'A3': a3, 'b': b, 'torque': tau}
         return tau
 
-    @classmethod
-    def has_compiled_law(cls) -> bool:
-        """True unless a subclass changes the law."""
-        return cls._uses(GrizzleController, 'torque', 'output', 'compiled_law')
+    LAW_METHODS: ClassVar[tuple[str, ...]] = ('torque', 'output')
 
-    def compiled_law(self) -> CompiledLaw | None:
-        """The law with this reference's r and b at the target (None for a subclass)."""
-        self.require_reference()
-        if not self.has_compiled_law():
-            return None
+    def _compiled_law(self) -> CompiledLaw:
+        """The law with this reference's r and b at the target."""
         r0, r1, r2, r3 = self.r
         return CompiledLaw(LAW_GRIZZLE, (self.params['pole'], self.params['k_gain'], r0, r1, r2,
                                          r3, self.b_target, 0.0))

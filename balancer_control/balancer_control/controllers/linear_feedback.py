@@ -17,7 +17,7 @@ import math
 from abc import abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -123,16 +123,11 @@ class LinearFeedbackController(Controller):
         self._last = {'torque': tau}
         return tau
 
-    @classmethod
-    def has_compiled_law(cls) -> bool:
-        """True unless a subclass changes the law (a design of K alone keeps it)."""
-        return cls._uses(LinearFeedbackController, 'torque', 'compiled_law')
+    LAW_METHODS: ClassVar[tuple[str, ...]] = ('torque',)
+    """A subclass that designs K alone (LQR, Berkemeier-Fearing) keeps the compiled law."""
 
-    def compiled_law(self) -> CompiledLaw | None:
-        """tau_eq - K x~ with this reference's gain (None for a subclass that changes the law)."""
-        self.require_reference()
-        if not self.has_compiled_law():
-            return None
+    def _compiled_law(self) -> CompiledLaw:
+        """tau_eq - K x~ with this reference's gain."""
         k1, k2, k3, k4 = self.gain.tolist()
         return CompiledLaw(LAW_LINEAR, (self.tau_eq, k1, k2, k3, k4, self.q1d, self.q2d, 0.0))
 
