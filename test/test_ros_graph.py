@@ -366,6 +366,7 @@ def test_a_second_graph_on_the_same_domain_is_refused_and_the_first_bag_stays_wh
             first.kill()
     assert second.returncode == 3, second.stderr
     assert 'another balancer graph is running on ROS domain' in second.stderr
+    assert 'Traceback' not in second.stderr  # its nodes, stopped while starting, end quietly
     assert first.returncode == 0, output
     trace = read_trace_bag(bag)
     assert len(trace) > 0

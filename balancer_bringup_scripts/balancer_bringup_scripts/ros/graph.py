@@ -82,6 +82,13 @@ DISCOVERY_WAIT = 2.0
 """How long (s) the bringup looks for another graph on its ROS domain before starting its nodes
 (DDS discovery on loopback takes tens of ms when idle; 0.5 s missed a running graph on a loaded
 machine); a graph found later is caught at connect."""
+NAMING_WAIT = 10.0
+"""How much longer (s) the look for another graph goes on while a /plant_status or /joint_states
+publisher's node is unnamed (its node list not yet received); a raw DDS writer stays unnamed."""
+
+UNNAMED_NODE = '_NODE_NAME_UNKNOWN_'
+"""The node name rmw gives an endpoint whose participant's node list has not arrived yet."""
+
 CONNECT_SETTLE = 0.5
 """How long (s) the bringup goes on counting plants once its graph has connected."""
 
@@ -205,34 +212,50 @@ class Graph:
         if problem:
             raise GraphError(problem[0])
 
-    def foreign_graph(self, own: int) -> str:
-        """Why another balancer graph seems to share this ROS domain ('' if none): more than
-        ``own`` plant nodes publishing /joint_states or /plant_status.
+    def plant_count(self) -> tuple[int, bool]:
+        """How many plants this process sees on the domain, and whether that count is still
+        undecided (an endpoint of /plant_status or /joint_states whose node is not yet named).
 
-        A graph is recognised by its plant node (its name and its topics), not by the topics
-        alone: a stranger that only publishes on our topics is no graph, and its messages are
-        refused by the run token (docs/security.md); refusing to run because of it would let
-        any publisher of /joint_states stop every bringup on the domain.
+        A plant is a server of /plant/start, or a node named ``plant`` publishing /plant_status
+        or /joint_states: a graph is recognised by its plant node, not by the topics alone. A
+        stranger that only publishes on our topics is no graph, and its messages are refused by
+        the run token (docs/security.md); refusing to run because of it would let any publisher
+        of /joint_states stop every bringup on the domain. The service count needs no node names
+        (DDS endpoints alone): rmw names an endpoint only once its participant's node list has
+        arrived, which a busy graph may take seconds to send (a CI run missed a running graph).
         """
+        node = self.client_node
+        count = node.count_services(f'/{PLANT}/start')
+        undecided = False
         for topic in (PLANT_STATUS, JOINT_STATES):
-            plants = [info for info in self.client_node.get_publishers_info_by_topic(topic)
-                      if info.node_name == PLANT]
-            if len(plants) > own:
-                domain = os.environ.get('ROS_DOMAIN_ID', '0')
-                return (f'another balancer graph is running on ROS domain {domain} '
-                        f'({len(plants)} plant nodes publish {topic}): stop it, or run this one '
-                        f'with another ROS_DOMAIN_ID (0-101)')
-        return ''
+            names = [info.node_name for info in node.get_publishers_info_by_topic(topic)]
+            count = max(count, names.count(PLANT))
+            undecided = undecided or UNNAMED_NODE in names
+        return count, undecided
+
+    def foreign_graph(self, own: int, count: int) -> str:
+        """Why another balancer graph seems to share this ROS domain ('' if none): more than
+        ``own`` plants among the ``count`` seen."""
+        if count <= own:
+            return ''
+        domain = os.environ.get('ROS_DOMAIN_ID', '0')
+        return (f'another balancer graph is running on ROS domain {domain} ({count} plant nodes '
+                f'on it): stop it, or run this one with another ROS_DOMAIN_ID (0-101)')
 
     def check_domain(self, own: int = 0, wait: float = DISCOVERY_WAIT) -> None:
         """Refuse to run where another graph runs: GraphError once more than ``own`` plants are
-        seen within ``wait`` s of discovery (0 before this graph's nodes start, 1 after)."""
+        seen within ``wait`` s of discovery (0 before this graph's nodes start, 1 after), or
+        within :data:`NAMING_WAIT` s more while an endpoint's node is still unnamed."""
         found: list[str] = []
+        start = time.monotonic()
 
-        def seen_or_waited(until: float = time.monotonic() + wait) -> bool:
-            found.append(self.foreign_graph(own))
-            return bool(found[-1]) or time.monotonic() > until
-        self.wait_for(seen_or_waited, wait + CONNECT_TIMEOUT, 'discovery')
+        def seen_or_waited() -> bool:
+            count, undecided = self.plant_count()
+            found.append(self.foreign_graph(own, count))
+            waited = time.monotonic() - start
+            return bool(found[-1]) or (waited > wait and not undecided) or \
+                waited > wait + NAMING_WAIT
+        self.wait_for(seen_or_waited, wait + NAMING_WAIT + CONNECT_TIMEOUT, 'discovery')
         if found and found[-1]:
             raise GraphError(found[-1])
 
@@ -357,6 +380,11 @@ class Graph:
     def start(self) -> None:
         """Tell the plant to start stepping."""
         answer = self.call(f'/{PLANT}/start', CONNECT_TIMEOUT, interruptible=False)
+        if answer.message in ('already running', 'already done'):
+            # This graph's plant is waiting for this one request: another graph's plant answered
+            # (every server of /plant/start gets the request; the first answer is taken).
+            count = max(self.plant_count()[0], 2)
+            raise GraphError(self.foreign_graph(1, count))
         if not answer.success:
             raise GraphError(f'the plant refused to start: {answer.message}')
 

@@ -55,8 +55,12 @@ class Children:
         return ''
 
     def stop(self, grace: float = 10.0) -> None:
-        """SIGINT, wait; then SIGTERM, wait; then SIGKILL: no process outlives the bringup."""
-        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+        """SIGTERM, wait; then SIGKILL: no process outlives the bringup.
+
+        A running node stops on SIGTERM as on Ctrl-C (spin.STOP_SIGNALS); a node still importing
+        its modules ends quietly on it, where SIGINT would print a KeyboardInterrupt traceback.
+        """
+        for sig, wait in ((signal.SIGTERM, grace), (signal.SIGKILL, 3.0)):
             alive = [p for p in self.processes.values() if p.poll() is None]
             if not alive:
                 return
