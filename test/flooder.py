@@ -1,14 +1,17 @@
 """A stranger flooding the graph with input every node refuses, as fast as one Python process can.
 
-``python flooder.py SECONDS KIND [TOPIC ...]`` publishes round robin on the topics (default:
-every one the test floods) until SECONDS of wall time after a reader first matched one of them
-(the flood reaches a graph for that long, however long discovery took), then prints the numbers sent
-as JSON (with the times of its joins of the domain and of its first matched reader, in s from its
-start). KIND ``refused``: /hip_command 1e300 N m for step 2^63 (refused by the plant),
-/joint_states/estimated and /joint_states without joints (refused by the controller and the
-sensors), /balance_setpoint of NaN (refused by the controller). KIND ``plausible``: what only the
-run token tells from the graph's own: /hip_command 5 N m and /joint_states/estimated 1 rad off
-the upright (q1) for every step in turn, 0 to 3000. Used by test_flood.py (issue 14).
+``python flooder.py SECONDS KIND [TOPIC[:READERS] ...]`` publishes round robin on the topics
+(default: every one the test floods) until SECONDS of wall time after every topic had READERS
+matched readers (default 1; the graph's nodes and the recorder: in separate processes each is
+discovered on its own, and a flood matched with the recorder alone never reached a node), so the
+flood reaches a graph for that long however long discovery took, then prints the numbers sent as
+JSON (with the times of its joins of the domain, of its first matched reader and of the last
+topic's READERS, in s from its start). KIND ``refused``: /hip_command 1e300 N m for step 2^63
+(refused by the plant), /joint_states/estimated and /joint_states without joints (refused by
+the controller and the sensors), /balance_setpoint of NaN (refused by the controller). KIND
+``plausible``: what only the run token tells from the graph's own: /hip_command 5 N m and
+/joint_states/estimated 1 rad off the upright (q1) for every step in turn, 0 to 3000. Used by
+test_flood.py (issue 14).
 """
 
 from __future__ import annotations
@@ -68,7 +71,11 @@ def main(argv: list[str]) -> int:
     """Flood until SECONDS after the first reader matched (or MATCH_WAIT without one); print the
     counts."""
     seconds, kind = float(argv[1]), argv[2]
-    topics = argv[3:] or list(TOPICS)
+    readers: dict[str, int] = {}
+    for arg in argv[3:] or TOPICS:
+        topic, _, count = arg.partition(':')
+        readers[topic] = int(count or 1)
+    topics = list(readers)
     sent = dict.fromkeys(topics, 0)
     matched = dict.fromkeys(topics, 0)
     print('flooding', flush=True)
@@ -82,17 +89,23 @@ def main(argv: list[str]) -> int:
                                              SCHEDULE_QOS if topic == '/balance_setpoint'
                                              else STREAM_QOS), refused(topic), topic)
                       for topic in topics]
-        first = flood(publishers, sent, matched, kind,
-                      min(start + MATCH_WAIT, time.monotonic() + REJOIN))
+        first, _ = flood(publishers, sent, matched, {}, kind,
+                         min(start + MATCH_WAIT, time.monotonic() + REJOIN))
         if math.isinf(first) and time.monotonic() < start + MATCH_WAIT:
             node.destroy_node()  # type: ignore[no-untyped-call]
             rclpy.try_shutdown()  # type: ignore[attr-defined]
             continue
-        if not math.isinf(first):
-            flood(publishers, sent, matched, kind, first + seconds)
         break
+    full = math.inf
+    if not math.isinf(first):  # every topic's readers, then SECONDS of flood
+        _, full = flood(publishers, sent, matched, readers, kind, start + MATCH_WAIT)
+        if not math.isinf(full):
+            flood(publishers, sent, matched, {}, kind, full + seconds)
+
+    def since_start(when: float) -> float | None:
+        return None if math.isinf(when) else round(when - start, 3)
     print(json.dumps({'sent': sent, 'readers': matched, 'joins': joins,
-                      'first_match': None if math.isinf(first) else round(first - start, 3)}),
+                      'first_match': since_start(first), 'all_matched': since_start(full)}),
           flush=True)
     node.destroy_node()  # type: ignore[no-untyped-call]
     rclpy.try_shutdown()  # type: ignore[attr-defined]
@@ -100,12 +113,13 @@ def main(argv: list[str]) -> int:
 
 
 def flood(publishers: list[tuple[Any, Any, str]], sent: dict[str, int], matched: dict[str, int],
-          kind: str, end: float) -> float:
-    """Publish until ``end`` (monotonic s); count what was sent and the readers matched; the
-    time (monotonic s) a reader was first seen matched, or inf."""
-    first = math.inf
+          readers: dict[str, int], kind: str, end: float) -> tuple[float, float]:
+    """Publish until ``end`` (monotonic s), or until every topic has its ``readers`` if given;
+    count what was sent and the readers matched. The times (monotonic s) a reader was first seen
+    matched and every topic had its ``readers``, each inf if not seen."""
+    first = full = math.inf
     k = 0
-    while time.monotonic() < end:
+    while time.monotonic() < end and math.isinf(full):
         k = (k + 1) % STEPS
         for publisher, message, topic in publishers:
             publisher.publish(message if kind == 'refused' else plausible(topic, k))
@@ -117,7 +131,9 @@ def flood(publishers: list[tuple[Any, Any, str]], sent: dict[str, int], matched:
                 matched[topic] = max(matched[topic], count)
                 if count and math.isinf(first):
                     first = time.monotonic()
-    return first
+            if readers and all(matched[topic] >= n for topic, n in readers.items()):
+                full = time.monotonic()
+    return first, full
 
 
 if __name__ == '__main__':

@@ -1,9 +1,9 @@
 """A stranger on the graph's domain (issue 14): a flood of refused input cannot stall lockstep
-(item 4), and plausible messages without the run token are refused (item 1). The stranger
-publishes as fast as one Python process can from before the bringup starts until 10 s after DDS
-matched it with the graph (a run can end before a new participant is discovered on a loaded
-machine: the flood must reach it, docs/failure.md); the run's metrics equal those of the same run
-without it, and the refusals were said."""
+(item 4), in one process or in separate ones, and plausible messages without the run token are
+refused (item 1). The stranger publishes as fast as one Python process can from before the
+bringup starts until 10 s after DDS matched it with the graph (a run can end before a new
+participant is discovered on a loaded machine: the flood must reach it, docs/failure.md); the
+run's metrics equal those of the same run without it, and the stranger was said."""
 
 from __future__ import annotations
 
@@ -21,26 +21,30 @@ pytestmark = [pytest.mark.ros, pytest.mark.os_level]
 
 FLOODER = Path(__file__).with_name('flooder.py')
 FLOOD_SECONDS = 10.0
-RUN = ('straighten', '--duration', '0.5', '--single-process', '--quiet')
+RUN = ('straighten', '--duration', '0.5', '--quiet')
+LAYOUTS = {'single-process': ('--single-process',), 'separate-processes': ()}
+"""The bringup's arguments of each layout: in separate processes the graph's own messages cross
+a transport and share each reader's queue with the flood."""
 
 
-def bringup(folder: Path, kind: str = '', topics: tuple[str, ...] = ()
+def bringup(folder: Path, layout: str, kind: str = '', topics: tuple[str, ...] = ()
             ) -> tuple[dict[str, object], str, dict[str, Any]]:
-    """The metrics, the output and the flooder's counts of a short lockstep run (flooded with
-    ``kind`` on ``topics`` from before the bringup starts, if given)."""
+    """The metrics, the output and the flooder's counts of a short lockstep run in ``layout``
+    (flooded with ``kind`` on ``topics`` from before the bringup starts, if given)."""
     folder.mkdir()
     flooder = None
     process = None
     try:
-        if kind:
+        if kind:  # each topic's readers: its node's (two for a reference topic), the recorder's
+            readers = [f'{topic}:{4 if topic == "/balance_setpoint" else 2}' for topic in topics]
             flooder = subprocess.Popen([sys.executable, '-P', str(FLOODER), str(FLOOD_SECONDS),
-                                        kind, *topics], stdout=subprocess.PIPE, text=True)
+                                        kind, *readers], stdout=subprocess.PIPE, text=True)
             assert flooder.stdout is not None
             assert flooder.stdout.readline().strip() == 'flooding'
             flood_start = time.monotonic()
         process = subprocess.Popen(
             [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', *RUN,
-             '--bag', str(folder / 'bag'), '--json', str(folder / 'm.json')],
+             *LAYOUTS[layout], '--bag', str(folder / 'bag'), '--json', str(folder / 'm.json')],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=folder)
         stdout, stderr = process.communicate(timeout=180)
         run_end = time.monotonic()
@@ -48,10 +52,11 @@ def bringup(folder: Path, kind: str = '', topics: tuple[str, ...] = ()
         if flooder is not None:  # the flood lasts its 10 s from discovery, however long the run
             sent = json.loads(flooder.communicate(timeout=FLOOD_SECONDS + 90)[0]
                               .splitlines()[-1])
-            # The flood reached the graph only if the flooder saw a reader before the run ended.
-            first = sent['first_match']
-            sent['matched_after_the_run'] = (first is None
-                                             or flood_start + float(first) > run_end)
+            # The flood reached the graph only if the flooder saw every reader before the run
+            # ended (in separate processes the recorder's alone is no flood of a node).
+            matched = sent['all_matched']
+            sent['matched_after_the_run'] = (matched is None
+                                             or flood_start + float(matched) > run_end)
     finally:
         for child in (process, flooder):
             if child is not None and child.poll() is None:
@@ -63,22 +68,39 @@ def bringup(folder: Path, kind: str = '', topics: tuple[str, ...] = ()
     return metrics, output, sent
 
 
-@pytest.mark.parametrize(('kind', 'topics', 'refused'), [
-    pytest.param('plausible', ('/hip_command', '/joint_states/estimated'),
-                 ('plant/hip_command token', 'controller/joint_states/estimated token'),
+CLEAN: dict[str, dict[str, object]] = {}
+"""The metrics of the unflooded run of each layout, made once for the module."""
+
+
+def clean_metrics(tmp_path_factory: pytest.TempPathFactory, layout: str) -> dict[str, object]:
+    """The metrics of the run in ``layout`` without a flood (run once)."""
+    if layout not in CLEAN:
+        CLEAN[layout] = bringup(tmp_path_factory.mktemp('clean') / layout, layout)[0]
+    return CLEAN[layout]
+
+
+# A stranger's message without the token is dropped by DDS (a content filter on the token) before
+# the node's queue, so the nodes have nothing to refuse: the stranger is said as a second publisher
+# of a single-publisher topic. Setpoints take no token (users command the robot with `ros2 topic
+# pub`): the controller refuses each NaN on its content, from before the start to the end.
+STRANGER = ('plant/hip_command publishers', 'controller/estimate publishers')
+
+
+@pytest.mark.parametrize('layout', LAYOUTS)
+@pytest.mark.parametrize(('kind', 'topics', 'refused', 'streak'), [
+    pytest.param('plausible', ('/hip_command', '/joint_states/estimated'), STRANGER, False,
                  id='plausible-commands-and-estimates-without-the-token'),
     pytest.param('refused', ('/hip_command', '/joint_states/estimated', '/joint_states'),
-                 ('plant/hip_command token', 'controller/joint_states/estimated token',
-                  'sensors/joint_states token'), id='refused-input-on-every-per-step-topic'),
-    # Setpoints take no token (users command the robot with `ros2 topic pub`): the controller
-    # refuses each NaN on its content, from before the start to the end of the run.
-    pytest.param('refused', ('/balance_setpoint',), ('controller/balance_setpoint',),
+                 (*STRANGER, 'plant/joint_states publishers'), False,
+                 id='refused-input-on-every-per-step-topic'),
+    pytest.param('refused', ('/balance_setpoint',), ('controller/balance_setpoint',), True,
                  id='refused-setpoints'),
 ])
 def test_a_strangers_flood_leaves_the_lockstep_result_unchanged(
-        tmp_path: Path, kind: str, topics: tuple[str, ...], refused: tuple[str, ...]) -> None:
-    clean, _, _ = bringup(tmp_path / 'clean')
-    flooded, output, sent = bringup(tmp_path / 'flooded', kind, topics)
+        tmp_path: Path, tmp_path_factory: pytest.TempPathFactory, layout: str, kind: str,
+        topics: tuple[str, ...], refused: tuple[str, ...], streak: bool) -> None:
+    clean = clean_metrics(tmp_path_factory, layout)
+    flooded, output, sent = bringup(tmp_path / 'flooded', layout, kind, topics)
     assert flooded == clean
     if sent['matched_after_the_run']:
         # Nothing to judge: DDS matched the flooder (started before the bringup) with the graph
@@ -86,13 +108,18 @@ def test_a_strangers_flood_leaves_the_lockstep_result_unchanged(
         # loaded machine); the run was not flooded, so it says nothing either way.
         pytest.skip(f'the graph discovered the flooder only after the run: {sent}')
     for topic in topics:
-        assert sent['readers'][topic] >= 1, sent  # the flood reached the graph
+        assert sent['readers'][topic] >= 2, sent  # the flood reached the graph
         assert sent['sent'][topic] >= 10_000, sent
-    for name in refused:  # and it was refused (for the token, or its content), and said so
+    for name in refused:  # the stranger was said (refused for its content, in a long streak)
+        if not streak:
+            assert f'rejected: {name} at' in output, (name, output[-3000:])
+            continue
         counts = re.findall(rf'rejected: {re.escape(name)} at .* \[(\d+) in a row\]',
                             output)
         assert counts, (name, output[-3000:])
         assert int(counts[0]) >= 256, counts
+    # DDS dropped the stranger's messages without the token: no node had one to refuse.
+    assert ' token at ' not in output, output[-3000:]
 
 
 def test_a_stranger_publishing_joint_states_is_no_second_graph(tmp_path: Path) -> None:
@@ -106,7 +133,8 @@ def test_a_stranger_publishing_joint_states_is_no_second_graph(tmp_path: Path) -
         assert flooder.stdout.readline().strip() == 'flooding'
         run = subprocess.run(
             [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', *RUN,
-             '--no-bag'], capture_output=True, text=True, cwd=tmp_path, timeout=180, check=False)
+             *LAYOUTS['single-process'], '--no-bag'], capture_output=True, text=True,
+            cwd=tmp_path, timeout=180, check=False)
     finally:
         flooder.kill()
         flooder.wait()

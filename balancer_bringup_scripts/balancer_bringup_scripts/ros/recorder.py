@@ -26,6 +26,7 @@ from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag.typestore import balancer_typestore
 from balancer_bringup_scripts.disk_guard import DiskGuard
 from balancer_plant.ros.qos import LATEST_QOS, subscribe_schedule
+from balancer_plant.ros.run_token import filter_on_token
 from balancer_plant.run_token import TOKEN_TOPICS, carries
 from balancer_plant.timebase import join_ns
 from balancer_plant.topics import (
@@ -83,7 +84,8 @@ class Recorder(Node):
         self.folder = folder
         self.run_token = run_token.encode()
         """With a token, per-step messages without it (a stranger's) are neither recorded nor
-        followed, only counted in ``counts['foreign ' + topic]``."""
+        followed: DDS drops them (a content filter), and any that pass are only counted in
+        ``counts['foreign ' + topic]``."""
         self.store = balancer_typestore()
         self.writer: Writer | None = None
         self.guard: DiskGuard | None = None
@@ -106,8 +108,9 @@ class Recorder(Node):
         self._status_raw: bytes | None = None
         self._status: Any = None
         if self.writer is None:
-            self.create_subscription(self._status_type, PLANT_STATUS, self._follow_status,
-                                     RECORD_QOS, raw=True)
+            filter_on_token(self.create_subscription(self._status_type, PLANT_STATUS,
+                                                     self._follow_status, RECORD_QOS, raw=True),
+                            run_token)
             return
         self.progress_pub = self.create_publisher(UInt64, RECORDER_PROGRESS, LATEST_QOS)
         for topic, msgtype in GRAPH_TOPIC_TYPES.items():
@@ -122,8 +125,10 @@ class Recorder(Node):
                                    raw=True)
                 continue
             qos = MARKER_QOS if topic == ROBOT_MARKERS else RECORD_QOS
-            self.create_subscription(message_class(msgtype), topic, self._writer_for(topic), qos,
-                                     raw=True)
+            subscription = self.create_subscription(message_class(msgtype), topic,
+                                                    self._writer_for(topic), qos, raw=True)
+            if topic in TOKEN_TOPICS:  # a stranger's flood never queues before the graph's
+                filter_on_token(subscription, run_token)
 
     def _follow_status(self, raw: bytes) -> None:
         """Keep the latest /plant_status (raw: deserialised only when asked) and count it."""
