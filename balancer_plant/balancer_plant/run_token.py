@@ -8,7 +8,6 @@ costs a node a byte comparison per message. No ROS imports.
 
 from __future__ import annotations
 
-import re
 import secrets
 
 from balancer_plant.parameters import Param
@@ -42,12 +41,6 @@ bytes of encapsulation, then stamp.sec and stamp.nanosec (4 bytes each)."""
 def new_token() -> str:
     """A fresh token for one run."""
     return secrets.token_hex(TOKEN_BYTES)
-
-
-def filterable(token: str) -> bool:
-    """Whether ``token`` can stand in a DDS content filter's string literal as it is (letters,
-    digits, ``_`` and ``-``: no quote to escape); an empty one filters nothing."""
-    return re.fullmatch(r'[A-Za-z0-9_-]+', token) is not None
 
 
 def frame_id(data: bytes) -> bytes | None:

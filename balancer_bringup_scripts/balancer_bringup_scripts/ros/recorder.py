@@ -26,7 +26,6 @@ from balancer_bringup_scripts.bag import LATCHED, RUN_INFO_KEY, BagError
 from balancer_bringup_scripts.bag.typestore import balancer_typestore
 from balancer_bringup_scripts.disk_guard import DiskGuard
 from balancer_plant.ros.qos import LATEST_QOS, subscribe_schedule
-from balancer_plant.ros.run_token import filter_on_token
 from balancer_plant.run_token import TOKEN_TOPICS, carries
 from balancer_plant.timebase import join_ns
 from balancer_plant.topics import (
@@ -84,8 +83,7 @@ class Recorder(Node):
         self.folder = folder
         self.run_token = run_token.encode()
         """With a token, per-step messages without it (a stranger's) are neither recorded nor
-        followed: DDS drops them (a content filter), and any that pass are only counted in
-        ``counts['foreign ' + topic]``."""
+        followed, only counted in ``counts['foreign ' + topic]``."""
         self.store = balancer_typestore()
         self.writer: Writer | None = None
         self.guard: DiskGuard | None = None
@@ -108,9 +106,8 @@ class Recorder(Node):
         self._status_raw: bytes | None = None
         self._status: Any = None
         if self.writer is None:
-            filter_on_token(self.create_subscription(self._status_type, PLANT_STATUS,
-                                                     self._follow_status, RECORD_QOS, raw=True),
-                            run_token)
+            self.create_subscription(self._status_type, PLANT_STATUS, self._follow_status,
+                                     RECORD_QOS, raw=True)
             return
         self.progress_pub = self.create_publisher(UInt64, RECORDER_PROGRESS, LATEST_QOS)
         for topic, msgtype in GRAPH_TOPIC_TYPES.items():
@@ -125,10 +122,8 @@ class Recorder(Node):
                                    raw=True)
                 continue
             qos = MARKER_QOS if topic == ROBOT_MARKERS else RECORD_QOS
-            subscription = self.create_subscription(message_class(msgtype), topic,
-                                                    self._writer_for(topic), qos, raw=True)
-            if topic in TOKEN_TOPICS:  # a stranger's flood never queues before the graph's
-                filter_on_token(subscription, run_token)
+            self.create_subscription(message_class(msgtype), topic, self._writer_for(topic), qos,
+                                     raw=True)
 
     def _follow_status(self, raw: bytes) -> None:
         """Keep the latest /plant_status (raw: deserialised only when asked) and count it."""
@@ -193,7 +188,13 @@ class Recorder(Node):
                 if counts[PLANT_STATUS] % RECORDER_PROGRESS_EVERY == 0:
                     self.publish_progress()
         else:
+            last = [b'']
+
             def record(raw: bytes) -> None:
+                if raw == last[0]:  # sent again (the plant's resend_after, and its answers)
+                    counts[f'repeated {topic}'] += 1
+                    return
+                last[0] = raw
                 self.sim_ns = cdr_stamp_ns(raw)
                 write(connection, self.sim_ns, raw)
                 counts[topic] += 1

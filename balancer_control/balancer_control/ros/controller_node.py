@@ -16,7 +16,8 @@ setpoint or trajectory that is malformed or has a target outside the active law'
 (:mod:`balancer_control.balance_range`) on arrival, leaving the schedule as it was; a scheduled
 reference the law cannot take when it becomes due (the law or its gains changed since it
 arrived), keeping the previous target; a parameter set, keeping the old values; a malformed
-estimate, answered with no command.
+estimate, answered with no command. An estimate for the stamp the law last stepped on (the
+lockstep plant sends a state again while it waits, ``resend_after``) gets the same command again.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from balancer_control.ros.reference_messages import setpoint_entry, trajectory_e
 from balancer_control.stage_specs import ControlSpec, control_params
 from balancer_msgs.msg import BalanceSetpoint, ControllerState, HipCommand
 from balancer_msgs.srv import ControllerStatus
+from balancer_plant.answers import LastAnswer
 from balancer_plant.errors import BalancerError, TargetError
 from balancer_plant.model import JointState
 from balancer_plant.parameters import Param, Value
@@ -97,6 +99,9 @@ class ControllerNode(Node):
         self.q1_target = math.nan
         self.estimates = SameStampCheck()
         """The estimates used for the latest stamps: a second that differs is flagged."""
+        self.answer = LastAnswer()
+        """The command sent for the latest stamp the law stepped on: a repeat of the stamp (the
+        plant's resend) gets it again; the law does not step twice."""
         self._warned: set[str] = set()
         self.command_pub = self.create_publisher(HipCommand, HIP_COMMAND, STREAM_QOS)
         self.state_pub = self.create_publisher(ControllerState, CONTROLLER_STATE, STREAM_QOS)
@@ -212,6 +217,11 @@ class ControllerNode(Node):
                                    repeat_key='conflict',
                                    kept='the estimate used first for this stamp; no second command')
             return
+        repeat = self.answer.repeat(ns)
+        if repeat is not None:  # the plant sent this state again: the same command, unstepped
+            for publisher, sent in repeat:
+                publisher.publish(sent)
+            return
         k = round(ns / self.period_ns)
         self.now = t = k * self.period
         sample = self.schedule.sample(t)
@@ -230,6 +240,7 @@ class ControllerNode(Node):
         try:
             output = self.stage.step(estimate)
         except BalancerError as error:  # e.g. Grizzle's law at its singularity
+            self.answer.remember(ns)  # stepped: a repeat gets no command either
             self.rejections.reject('control_law', f'no command for step {k} (t = {t:.3f} s): '
                                    f'{error}', repeat_key=type(error).__name__, step=k,
                                    kept='no command: the plant times out (lockstep) or its '
@@ -246,6 +257,7 @@ class ControllerNode(Node):
                              q2_reference=reference.q2)
         command.header.stamp = message.header.stamp
         self.command_pub.publish(self.run_token.mark(command))
+        self.answer.remember(ns, (self.command_pub, command))
 
     def _state(self, message: JointStateMsg, estimate: JointState, torque: float,
                k: int) -> ControllerState:

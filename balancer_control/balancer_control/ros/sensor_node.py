@@ -7,6 +7,8 @@ positions-only /joint_states/measured is a duplicate, published only with publis
 A /joint_states without the two joints, with too few values or a non-finite one is refused
 (logged, on /diagnostics): nothing is published for it and the encoders and observers keep the
 state of the last valid sample.
+A /joint_states with the stamp just answered (the lockstep plant sends a state again while it
+waits, ``resend_after``) gets the same messages again; the stage does not sample it twice.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState as JointStateMsg
 
 from balancer_control.stage_specs import SENSOR_PARAMS, SensorSpec
+from balancer_plant.answers import LastAnswer
 from balancer_plant.errors import BalancerError
 from balancer_plant.parameters import Param, Value
 from balancer_plant.ros.conversions import joint_state, read_joint_state, stamp_to_ns
@@ -57,6 +60,8 @@ class SensorNode(Node):
                              if self.table['publish_measured'] else None)
         self.estimated_pub = self.create_publisher(JointStateMsg, JOINT_STATES_ESTIMATED,
                                                    STREAM_QOS)
+        self.answer = LastAnswer()
+        """The messages sent for the latest stamp: a repeat of it gets them again."""
         self.run_token.subscribe(JointStateMsg, JOINT_STATES, self._on_state,
                                  state_qos(bool(self.table['latest_only'])), 'joint_states')
 
@@ -69,6 +74,12 @@ class SensorNode(Node):
         return ''
 
     def _on_state(self, message: JointStateMsg) -> None:
+        ns = stamp_to_ns(message.header.stamp)
+        repeat = self.answer.repeat(ns)
+        if repeat is not None:  # the plant sent this state again: the same answer, unsampled
+            for publisher, sent in repeat:
+                publisher.publish(sent)
+            return
         state = self.rejections.admit('joint_states',
                                       lambda: read_joint_state(message, JOINT_NAMES),
                                       kept='no measured or estimated state for this stamp; '
@@ -76,13 +87,15 @@ class SensorNode(Node):
         if state is None:
             return
         sample = self.stage.sample(state)
-        ns = stamp_to_ns(message.header.stamp)
         estimate = sample.estimate
+        answer = [(self.estimated_pub, self.run_token.mark(joint_state(
+            ns, JOINT_NAMES, (estimate.q1, estimate.q2), (estimate.q1_dot, estimate.q2_dot))))]
         if self.measured_pub is not None:
-            self.measured_pub.publish(self.run_token.mark(joint_state(
-                ns, JOINT_NAMES, (sample.q1_measured, sample.q2_measured))))
-        self.estimated_pub.publish(self.run_token.mark(joint_state(
-            ns, JOINT_NAMES, (estimate.q1, estimate.q2), (estimate.q1_dot, estimate.q2_dot))))
+            answer.insert(0, (self.measured_pub, self.run_token.mark(joint_state(
+                ns, JOINT_NAMES, (sample.q1_measured, sample.q2_measured)))))
+        for publisher, sent in answer:
+            publisher.publish(sent)
+        self.answer.remember(ns, *answer)
 
 
 def main(argv: list[str] | None = None) -> int:

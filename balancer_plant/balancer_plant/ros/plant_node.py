@@ -1,9 +1,11 @@
 """The plant node: the true robot, actuator and delay as a PlantStage, stepped by /hip_command.
 
 Lockstep (default): publishes /clock and /joint_states of step k, then integrates step k only when
-the /hip_command answering step k has arrived; a bounded wait names
-the missing input. Real-time: step 0 as in lockstep (the loop is closed before the clock runs,
-within the same bounded wait), then on the wall clock with the latest command, counting every
+the /hip_command answering step k has arrived; while it waits, /joint_states of step k goes out
+again every ``resend_after`` s (a reader may have lost it to a stranger's flood; a second command
+for a step already integrated is dropped), and a bounded wait names the missing input.
+Real-time: step 0 as in lockstep (the loop is closed before the clock runs, within the same
+bounded wait), then on the wall clock with the latest command, counting every
 command by how many periods late it came and the steps no command answered; a command watchdog
 (``command_watchdog`` s of sim time without a fresh command) puts the actuator in its safe state
 for good (zero hip torque; with the servo, servo off at 0 V). When to step is decided by the pure
@@ -67,6 +69,10 @@ from balancer_plant.watchdog import (
 _NO_PERIOD = PeriodRecord(hip_torque=0.0)
 """The status fields of a message that reports no step (a fall or a fault)."""
 
+WAIT_CHECK = 0.05
+"""s (steady clock) between two checks of a lockstep step's wait (a shorter ``resend_after``
+checks that often)."""
+
 
 PARAMS: list[Param] = [
     Param('mode', 'lockstep', '', 'lockstep: step when the command arrives; realtime: step on '
@@ -77,6 +83,11 @@ PARAMS: list[Param] = [
     Param('command_timeout', 5.0, 's', 'lockstep: wall-clock wait for a step\'s command before '
           'the plant reports the missing input and stops', minimum=0.0, exclusive_minimum=True,
           maximum=3600.0, read_only=False),
+    Param('resend_after', 0.25, 's', 'lockstep: publish the waiting step\'s /joint_states again '
+          'after this much wall time without its command, and again as long as it waits (a '
+          'message a stranger\'s flood pushed out of a reader\'s queue is sent anew; the sensors '
+          'and the controller answer a repeat with their first answer, so nothing steps twice); '
+          '0: never', minimum=0.0, maximum=3600.0, read_only=False),
     Param('closed_loop_start', True, '', 'real time: integrate step 0 on its own command (within '
           'command_timeout) before the wall clock runs; off behind a link relay whose delay runs '
           'on this clock (the relay would hold step 0\'s command until the clock moved)'),
@@ -156,8 +167,17 @@ class PlantNode(Node):
         self._hold = self.stage.plant.hold_command()
         self.ticker: Timer | None = None
         """Real time: the wall-clock timer, made once step 0 is integrated."""
-        self.wait_timer = self.create_timer(0.05, self._check_wait)
-        """Checks the bounded wait of a lockstep step (and of real time's step 0)."""
+        resend = float(p['resend_after'])
+        self.wait_timer = self.create_timer(min(WAIT_CHECK, resend) if resend else WAIT_CHECK,
+                                            self._check_wait)
+        """Checks the bounded wait of a lockstep step (and of real time's step 0), and resends
+        its state."""
+        self._sample: JointStateMsg | None = None
+        """The present step's /joint_states as published, for a resend."""
+        self._sent_at = 0.0
+        """Wall time (s, monotonic) at which it was last published."""
+        self.resent = 0
+        """States published again (``resend_after``)."""
         self.command_watchdog = CommandWatchdog()
         """Real-time mode: trips after command_watchdog s without a fresh command (latched)."""
         self._safe_reason = ''
@@ -218,6 +238,9 @@ class PlantNode(Node):
             counts = ('' if self.lockstep else  # lockstep: every step had its own command
                       f'; late commands {self.late}, missing commands '
                       f'{self.realtime.missing_at_end(self.k)}')
+            if self.resent:
+                counts += (f'; {self.resent} states sent again after '
+                           f'{self.table["resend_after"]:g} s without their command')
             self.get_logger().info(f'run complete: {self.k} steps{counts}')
             return
         state = self.stage.state
@@ -230,12 +253,14 @@ class PlantNode(Node):
             return
         if self.k % int(self.table['clock_every']) == 0:
             self.clock_pub.publish(Clock(clock=stamp(ns)))
-        self.joint_pub.publish(self.run_token.mark(joint_state(
-            ns, JOINT_NAMES, state[:2], state[2:], (0.0, self._applied))))
+        self._sample = self.run_token.mark(joint_state(
+            ns, JOINT_NAMES, state[:2], state[2:], (0.0, self._applied)))
+        self.joint_pub.publish(self._sample)
         if (self.k % int(self.table['marker_every']) == 0
                 and self.marker_pub.get_subscription_count()):  # rviz, a recorder: else no one
             self.marker_pub.publish(robot_markers(self.model, state, stamp(ns)))
         now = time.monotonic()
+        self._sent_at = now
         self.lockstep_wait.published(now)
         self.latency.published(self.k, now)
 
@@ -258,6 +283,8 @@ class PlantNode(Node):
                                    repeat_key='step', step=message.step,
                                    kept='the previous command')
             return
+        if self.lockstep and message.step < self.k:
+            return  # a second answer to a state sent again (resend_after): the step is done
         self.latency.answered(message.step, time.monotonic())
         message = self._admit(message, value_problem)
         if (self.realtime.started and self.phase == 'running'
@@ -362,16 +389,21 @@ class PlantNode(Node):
 
     # --- the bounded wait -----------------------------------------------------------------
     def _check_wait(self) -> None:
-        """A lockstep step (or real time's step 0) waiting too long: a fault naming the missing
-        input and the node that should send it."""
+        """A lockstep step (or real time's step 0) waiting for its command: its state sent again
+        every ``resend_after`` s; waiting too long, a fault naming the missing input and the node
+        that should send it."""
         if self.phase != 'running' or self.realtime.started:
             return
+        now = time.monotonic()
+        waiting = not self.lockstep_wait.ready(self.k, None if self.command is None else
+                                               int(self.command.step))
+        if waiting:
+            self._resend(now)
         timeout = float(self.table['command_timeout'])
-        if not self.lockstep_wait.overdue(time.monotonic(), timeout):
+        if not self.lockstep_wait.overdue(now, timeout):
             return
         t, _ = self._t(self.k)
-        if self.lockstep_wait.ready(self.k, None if self.command is None else
-                                    int(self.command.step)):
+        if not waiting:
             self._fault(f'the recorder holds only {self.recorded} steps at step {self.k} (t = '
                         f'{t:.3f} s), more than recorder_window = '
                         f'{self.table["recorder_window"]} behind, for {timeout:g} s: is the '
@@ -387,6 +419,17 @@ class PlantNode(Node):
         clock = '' if self.lockstep else ' (the real-time clock starts on step 0\'s command)'
         self._fault(f'no {HIP_COMMAND} for step {self.k} (t = {t:.3f} s) within {timeout:g} s'
                     f'{clock}: {hint}', rejected_input='')
+
+    def _resend(self, now: float) -> None:
+        """Publish the waiting step's /joint_states again once ``resend_after`` s passed since
+        it last went out: a reader that lost it (a stranger's flood filled its keep-last queue
+        faster than its node took from it, docs/failure.md) gets it anew; the bounded wait still
+        counts from the first."""
+        after = float(self.table['resend_after'])
+        if after and self._sample is not None and now - self._sent_at >= after:
+            self.joint_pub.publish(self._sample)
+            self._sent_at = now
+            self.resent += 1
 
     def _fault(self, reason: str, rejected_input: str = 'hip_command') -> None:
         """Stop stepping; PlantStatus.fault says why. A fault caused by a bad input (by default a

@@ -1,6 +1,5 @@
 """A node's run token (:mod:`balancer_plant.run_token`): stamped into the header.frame_id of what
-it publishes per step; what it takes per step is filtered on it by DDS (a content filter), then
-checked on its raw bytes."""
+it publishes per step, checked on the raw bytes of what it takes per step."""
 
 from __future__ import annotations
 
@@ -12,9 +11,8 @@ from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
-from balancer_plant.ros.content_filter import set_content_filter
 from balancer_plant.ros.diagnostics import Rejections
-from balancer_plant.run_token import carries, filterable
+from balancer_plant.run_token import carries
 
 M = TypeVar('M')
 
@@ -38,11 +36,9 @@ class RunToken:
                   qos: QoSProfile, input_name: str) -> Subscription:
         """A subscription whose ``callback`` sees only messages carrying the token.
 
-        With a token the subscription is content-filtered on it (:func:`filter_on_token`): DDS
-        drops a stranger's message before the node's reader queue. It is raw too: a message
-        whose frame_id differs that passed anyway (an rmw without content filters) is refused on
-        its bytes (no deserialisation; one thinned report per streak, ``<input> token``), so it
-        never reaches ``callback``.
+        With a token the subscription is raw: a message whose frame_id differs is refused on
+        its bytes (no deserialisation; one thinned report per streak, ``<input> token``), so a
+        stranger's flood costs little and never reaches ``callback``.
         """
         if not self.token:
             return self.node.create_subscription(msg_type, topic, callback, qos)
@@ -56,17 +52,4 @@ class RunToken:
                 callback(deserialize_message(data, msg_type))
             else:
                 reject(refused, reason, repeat_key='token', kept='the graph\'s own messages')
-        subscription = self.node.create_subscription(msg_type, topic, take, qos, raw=True)
-        filter_on_token(subscription, self.token)
-        return subscription
-
-
-def filter_on_token(subscription: Subscription, token: str) -> bool:
-    """Let DDS deliver to ``subscription`` only messages whose header.frame_id is ``token``;
-    True if it does. A stranger's flood then never enters the reader's keep-last queue, where it
-    pushed the graph's own message out before the node took it (separate processes: lockstep
-    waited for it for good, docs/failure.md). False (every message delivered, the byte check
-    alone) for an empty token, one that is no plain word, or an rmw without content filters."""
-    if not filterable(token):
-        return False
-    return set_content_filter(subscription, 'header.frame_id = %0', [f"'{token}'"])
+        return self.node.create_subscription(msg_type, topic, take, qos, raw=True)
