@@ -81,12 +81,6 @@ def clean_metrics(tmp_path_factory: pytest.TempPathFactory, layout: str) -> dict
     return CLEAN[layout]
 
 
-SETPOINT_FLOOD_APART = (
-    'open (docs/failure.md): a flood of setpoints reaches the controller\'s own process, which '
-    'then takes no estimate for 5 s while the sensors answer every resent state (debug counts): a '
-    'cause below the Python nodes; stalled in 2 of 3 runs')
-
-
 @pytest.mark.parametrize('layout', LAYOUTS)
 @pytest.mark.parametrize(('kind', 'topics', 'refused'), [
     pytest.param('plausible', ('/hip_command', '/joint_states/estimated'),
@@ -101,10 +95,8 @@ SETPOINT_FLOOD_APART = (
                  id='refused-setpoints'),
 ])
 def test_a_strangers_flood_leaves_the_lockstep_result_unchanged(
-        request: pytest.FixtureRequest, tmp_path: Path, tmp_path_factory: pytest.TempPathFactory,
-        layout: str, kind: str, topics: tuple[str, ...], refused: tuple[str, ...]) -> None:
-    if layout == 'separate-processes' and topics == ('/balance_setpoint',):
-        request.applymarker(pytest.mark.xfail(reason=SETPOINT_FLOOD_APART, strict=False))
+        tmp_path: Path, tmp_path_factory: pytest.TempPathFactory, layout: str, kind: str,
+        topics: tuple[str, ...], refused: tuple[str, ...]) -> None:
     clean = clean_metrics(tmp_path_factory, layout)
     flooded, output, sent = bringup(tmp_path / 'flooded', layout, kind, topics)
     assert flooded == clean

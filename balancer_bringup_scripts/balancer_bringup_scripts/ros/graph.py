@@ -48,9 +48,11 @@ from balancer_plant.ros.link_node import LINK_INPUT
 from balancer_plant.ros.spin import STOP_SIGNALS
 from balancer_plant.run_token import new_token
 from balancer_plant.topics import (
+    BALANCE_SETPOINT,
     CONTROLLER_STATE,
     DIAGNOSTICS,
     HIP_COMMAND,
+    HIP_TRAJECTORY,
     JOINT_STATES,
     JOINT_STATES_ESTIMATED,
     PLANT_STATUS,
@@ -93,9 +95,10 @@ CONNECT_SETTLE = 0.5
 """How long (s) the bringup goes on counting plants once its graph has connected."""
 
 REFUSAL_SETTLE = 2.0
-"""How long (s) after the controller's first refused reference the bringup waits for the whole
-scenario's reference before it stops the run: the refusal may be a stranger's (setpoints take
-no run token, issue 14) that came before the scenario's own entries."""
+"""How long (s) after the controller's first refused reference (counted from when the reference
+node is seen publishing) the bringup waits for the whole scenario's reference before it stops
+the run: the refusal may be a stranger's (setpoints take no run token, issue 14) that came before
+the scenario's own entries."""
 
 
 class GraphError(BalancerError):
@@ -323,9 +326,16 @@ class Graph:
         expected = {'setpoints': setpoints, 'trajectories': len(entries) - setpoints}
         refused_since: list[float] = []
 
+        def reference_out() -> bool:
+            """Whether DDS shows this graph's reference node publishing its entries."""
+            return any(info.node_name == REFERENCE for topic in (BALANCE_SETPOINT, HIP_TRAJECTORY)
+                       for info in node.get_publishers_info_by_topic(topic))
+
         def refused_for_good(status: dict[str, Any]) -> bool:
-            """Refusals, and still not the whole reference REFUSAL_SETTLE s after the first."""
-            if status['rejected'] and not refused_since:
+            """Refusals, and still not the whole reference REFUSAL_SETTLE s after the first
+            once the reference node publishes (a stranger's flood of setpoints can reach the
+            controller seconds before the scenario's, seen in separate processes)."""
+            if status['rejected'] and not refused_since and reference_out():
                 refused_since.append(time.monotonic())
             return bool(refused_since) and time.monotonic() - refused_since[0] > REFUSAL_SETTLE
         status = self.poll_status(f'/{CONTROLLER}/reference_status', expected,

@@ -7,12 +7,15 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import rclpy
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
+from rclpy.context import Context
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
 from rclpy.type_support import check_is_valid_msg_type
 
 from balancer_plant.copies import PairedCopies
@@ -89,6 +92,34 @@ Python stranger publishing 10-20 k/s outran the node, and a single-process locks
 (``no /hip_command for step 277 ... within 5 s``)."""
 
 
+_INTAKES: dict[int, Node] = {}
+"""The intake node of each context that reads reference topics (by the context's id)."""
+
+
+def intake_node(node: Node) -> Node:
+    """The node that holds the reference-topic subscriptions of ``node``'s context (one per
+    process and context): it lives in a context of its own, so a DDS participant of its own with
+    its own transport, and a flood of setpoints (which take no run token) loads that participant
+    alone, never the one the per-step messages cross. Measured with one participant: under a
+    NaN-setpoint flood in separate processes the controller took no estimate for 5 s while the
+    sensors answered every resent state (docs/failure.md). Shut down with ``node``'s context."""
+    key = id(node.context)
+    intake = _INTAKES.get(key)
+    if intake is None:
+        context = Context()
+        rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
+        intake = Node(f'_{node.get_name()}_references', context=context, enable_rosout=False,
+                      start_parameter_services=False)
+        _INTAKES[key] = intake
+
+        def close() -> None:
+            _INTAKES.pop(key, None)
+            intake.destroy_node()
+            context.try_shutdown()
+        node.context.on_shutdown(close)
+    return intake
+
+
 def subscribe_schedule(node: Node, msg_type: Any, topic: str, callback: Callable[[Any], None],
                        *, raw: bool = False) -> PairedCopies:
     """Subscribe ``callback`` to a reference topic for publishers of either durability.
@@ -101,14 +132,17 @@ def subscribe_schedule(node: Node, msg_type: Any, topic: str, callback: Callable
     The node takes their messages itself, from a steady timer (every :data:`INTAKE_PERIOD` s, for
     at most :data:`INTAKE_BUDGET` s each), instead of the executor calling back for each sample:
     the subscriptions are rcl's, not rclpy's (none of the node's ``subscriptions``, no QoS-event
-    warnings), so a flood of them never queues before the per-step messages.
+    warnings), so a flood of them never queues before the per-step messages. They belong to
+    :func:`intake_node`'s participant, so a flood of them never crowds the per-step messages'
+    transport either.
     """
     copies = PairedCopies()
     check_is_valid_msg_type(msg_type)  # imports the type support
     handles = []
-    with node.handle:
+    intake = intake_node(node)
+    with intake.handle:
         for qos in (SCHEDULE_READER_QOS, SCHEDULE_LIVE_QOS):
-            handles.append(_rclpy.Subscription(node.handle, msg_type, topic,
+            handles.append(_rclpy.Subscription(intake.handle, msg_type, topic,
                                                qos.get_c_qos_profile()))
     steady = Clock(clock_type=ClockType.STEADY_TIME)
 
