@@ -20,19 +20,17 @@ import time
 from pathlib import Path
 from typing import Any
 
-from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import graph_params
 from balancer_bringup_scripts.ros.graph import run_graph
 from balancer_bringup_scripts.scenario import load_scenario
 
 try:
+    from bench.ros_rates import LAYOUTS, rate_case
     from bench.ros_ring import ring_capacity
 except ImportError:  # a script run without bench/ installed (make test does not install it)
     sys.path.append(str(Path(__file__).resolve().parent))
+    from ros_rates import LAYOUTS, rate_case  # type: ignore[import-not-found,no-redef]
     from ros_ring import ring_capacity  # type: ignore[import-not-found,no-redef]
-
-LAYOUTS = (('separate processes', False), ('single process', True))
-"""(label, single_process) of the graph runs."""
 
 
 def graph_case(duration: float, *, single_process: bool, record: bool) -> dict[str, Any]:
@@ -46,17 +44,6 @@ def graph_case(duration: float, *, single_process: bool, record: bool) -> dict[s
     return {'steps': result.steps, 'fault': result.fault, 'stepping_s': result.stepping_s,
             'total_s': total, 'rtf': result.real_time_factor(scenario.control_period),
             'us_per_step': 1e6 * result.stepping_s / max(result.steps, 1)}
-
-
-def realtime_case(duration: float, *, single_process: bool) -> dict[str, Any]:
-    """A real-time run at 1 kHz with recording: command latency and late/missing share."""
-    scenario = load_scenario('straighten').with_overrides(duration=duration)
-    with tempfile.TemporaryDirectory(prefix='bench-ros-') as work:
-        bag = Path(work) / 'bag'
-        result = run_graph(scenario, graph_params(scenario, mode='realtime'), bag,
-                           single_process=single_process)
-        timing = read_command_timing(bag)
-    return {'fault': result.fault, 'fell': result.trace.fell, **timing.summary()}
 
 
 def run(duration: float, laps: int, realtime: float) -> dict[str, Any]:
@@ -73,7 +60,7 @@ def run(duration: float, laps: int, realtime: float) -> dict[str, Any]:
                                        if case['rtf'] else None)
             out['graph'][f'{label}, {"recording" if record else "no bag"}'] = case
     for label, single in LAYOUTS:
-        out['realtime_cases'][label] = realtime_case(realtime, single_process=single)
+        out['realtime_cases'][label] = rate_case(1000.0, realtime, single_process=single)
     out['realtime'] = out['realtime_cases']['single process']
     out['table'] = table(out)
     return out
