@@ -42,13 +42,14 @@ from balancer_control.reference_schedule import check_setpoint, check_trajectory
 from balancer_control.registry import CONTROLLERS, make_controller
 from balancer_control.ros.controller_node import ControllerNode
 from balancer_control.ros.sensor_node import SensorNode
+from balancer_control.stage_specs import SensorSpec
 from balancer_msgs.msg import BalanceSetpoint, HipCommand, PlantStatus
 from balancer_msgs.srv import ControllerStatus
 from balancer_plant.errors import TargetError
 from balancer_plant.model import TABLE1_SIMULATOR, JointState, RobotModel, RobotParameters
 from balancer_plant.param_tree import flatten
 from balancer_plant.ros import diagnostics
-from balancer_plant.ros.conversions import joint_state, message_fields, stamp
+from balancer_plant.ros.conversions import joint_state, message_fields, read_joint_state, stamp
 from balancer_plant.ros.diagnostics import REPORT_BURST
 from balancer_plant.ros.plant_node import PlantNode, main
 from balancer_plant.ros.qos import DIAGNOSTICS_QOS, SCHEDULE_QOS, STREAM_QOS
@@ -823,3 +824,29 @@ def test_a_real_time_plant_without_its_loop_does_not_start_its_clock_and_names_t
            "on step 0's command)" in status.fault
     assert 'is the sensors node running?' in status.fault
     assert not status.safe_state  # the watchdog was never armed
+
+
+@ros
+def test_a_sensor_node_behind_feeds_every_queued_state_to_its_observers_and_answers_the_newest(
+        probe: Probe) -> None:
+    """Five true states queued before the sensor node runs (a node that fell behind, real time):
+    all five step its Harnefors-Nee observers, as offline, and one estimate goes out, the newest
+    state's (not five, of which the controller would read the last)."""
+    parameters = {'observer.enabled': True}
+    sensors = probe.add(SensorNode, **parameters)
+    estimated = probe.listen('/joint_states/estimated', JointStateMsg)
+    states = [estimate(0.001 * k, q2=0.01 * k, rates=(0.0, 10.0 * k)) for k in range(1, 6)]
+    probe.executor.remove_node(sensors)  # queued, not taken: the node is not running
+    for message in states:
+        probe.publish('/joint_states', message)
+    probe.wait_for(lambda: sensors.count_publishers('/joint_states') == 1, 'the publisher')
+    probe.executor.add_node(sensors)
+    newest = states[-1].header.stamp
+    probe.wait_for(lambda: bool(estimated) and estimated[-1].header.stamp == newest,
+                   'the estimate of the newest state')
+    offline = SensorSpec.from_values({**SensorSpec().values(), **parameters}).build()
+    for message in states:
+        last = offline.sample(read_joint_state(message, ('foot', 'hip'))).estimate
+    assert len(estimated) == 1
+    assert list(estimated[0].velocity) == [last.q1_dot, last.q2_dot]
+    assert last.q2_dot != 0.0  # the observers did move

@@ -12,10 +12,12 @@ state of the last valid sample.
 from __future__ import annotations
 
 import argparse
+from functools import partial
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState as JointStateMsg
 
+from balancer_control.sensor_stage import SensorSample
 from balancer_control.stage_specs import SENSOR_PARAMS, SensorSpec
 from balancer_plant.errors import BalancerError
 from balancer_plant.parameters import Param, Value
@@ -44,7 +46,8 @@ PARAMS: list[Param] = [
 
 
 class SensorNode(Node):
-    """Owns a SensorStage: one measured and one estimated JointState per true one."""
+    """Owns a SensorStage: a measured and an estimated JointState per true one (per the newest
+    of those queued, when it fell behind)."""
 
     def __init__(self, name: str = 'sensors', **kwargs: object) -> None:
         super().__init__(name, **NODE_OPTIONS, **kwargs)  # type: ignore[arg-type]
@@ -57,8 +60,9 @@ class SensorNode(Node):
                              if self.table['publish_measured'] else None)
         self.estimated_pub = self.create_publisher(JointStateMsg, JOINT_STATES_ESTIMATED,
                                                    STREAM_QOS)
-        self.run_token.subscribe(JointStateMsg, JOINT_STATES, self._on_state,
-                                 state_qos(bool(self.table['latest_only'])), 'joint_states')
+        self.run_token.subscribe(JointStateMsg, JOINT_STATES, self._on_states,
+                                 state_qos(bool(self.table['latest_only'])), 'joint_states',
+                                 batch=True)
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:
@@ -68,15 +72,28 @@ class SensorNode(Node):
             return str(error)
         return ''
 
-    def _on_state(self, message: JointStateMsg) -> None:
-        state = self.rejections.admit('joint_states',
-                                      lambda: read_joint_state(message, JOINT_NAMES),
-                                      kept='no measured or estimated state for this stamp; '
-                                           'encoders and observers as after the last valid one')
-        if state is None:
+    def _on_states(self, messages: list[JointStateMsg]) -> None:
+        """Every queued true state through the encoders and observers (each is one sample of
+        their filters, none may be skipped); the estimate of the newest alone is published.
+
+        Lockstep has one state in flight: one sample, one estimate, as offline. In real time a
+        sensor node that fell behind (a busy core) catches up in one call instead of publishing
+        an estimate per stale state, which the controller (newest only) would drop unread: the
+        loop's work per step then shrinks as it falls behind, instead of a queue growing at every
+        node (docs/ros_graph.md, real time).
+        """
+        newest: tuple[int, SensorSample] | None = None
+        for message in messages:
+            state = self.rejections.admit('joint_states', partial(read_joint_state, message,
+                                                                  JOINT_NAMES),
+                                          kept='no measured or estimated state for this stamp; '
+                                               'encoders and observers as after the last valid '
+                                               'one')
+            if state is not None:
+                newest = stamp_to_ns(message.header.stamp), self.stage.sample(state)
+        if newest is None:
             return
-        sample = self.stage.sample(state)
-        ns = stamp_to_ns(message.header.stamp)
+        ns, sample = newest
         estimate = sample.estimate
         if self.measured_pub is not None:
             self.measured_pub.publish(self.run_token.mark(joint_state(

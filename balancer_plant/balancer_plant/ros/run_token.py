@@ -33,23 +33,53 @@ class RunToken:
         return message
 
     def subscribe(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
-                  qos: QoSProfile, input_name: str) -> Subscription:
+                  qos: QoSProfile, input_name: str, *, batch: bool = False) -> Subscription:
         """A subscription whose ``callback`` sees only messages carrying the token.
 
         With a token the subscription is raw: a message whose frame_id differs is refused on
         its bytes (no deserialisation; one thinned report per streak, ``<input> token``), so a
         stranger's flood costs little and never reaches ``callback``.
+
+        ``batch``: ``callback`` gets a list, the message that woke the node and every one queued
+        behind it (oldest first), taken at once: a node that fell behind works through its
+        queue in one call and answers only the newest (the sensors: their observers need every
+        sample, the controller only the newest estimate). One message in flight (lockstep):
+        a list of one.
         """
-        if not self.token:
-            return self.node.create_subscription(msg_type, topic, callback, qos)
         expected, reject = self._expected, self.rejections.reject
         refused = f'{input_name} token'
         reason = (f'{topic}: header.frame_id is not this run\'s token: a stranger\'s message, '
                   f'or another graph\'s')
+        raw = bool(self.token)
 
-        def take(data: bytes) -> None:
-            if carries(data, expected):
-                callback(deserialize_message(data, msg_type))
-            else:
-                reject(refused, reason, repeat_key='token', kept='the graph\'s own messages')
-        return self.node.create_subscription(msg_type, topic, take, qos, raw=True)
+        def admit(taken: Any) -> Any:
+            """The message, or None for one refused on its token."""
+            if not raw:
+                return taken
+            if carries(taken, expected):
+                return deserialize_message(taken, msg_type)
+            reject(refused, reason, repeat_key='token', kept='the graph\'s own messages')
+            return None
+
+        def take(taken: Any) -> None:
+            message = admit(taken)
+            if not batch:
+                if message is not None:
+                    callback(message)
+                return
+            messages = [] if message is None else [message]
+            while (more := queued(subscription)) is not None:
+                if (message := admit(more)) is not None:
+                    messages.append(message)
+            if messages:
+                callback(messages)
+        subscription = self.node.create_subscription(msg_type, topic, take, qos, raw=raw)
+        return subscription
+
+
+def queued(subscription: Subscription) -> Any:
+    """The next message waiting in ``subscription``'s reader queue (raw bytes for a raw one),
+    taken as the executor takes it; None once the queue is empty."""
+    with subscription.handle:
+        taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+    return None if taken is None else taken[0]
