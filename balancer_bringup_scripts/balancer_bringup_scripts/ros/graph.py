@@ -45,7 +45,7 @@ from balancer_msgs.srv import ControllerStatus, LinkStatus
 from balancer_plant.errors import BalancerError
 from balancer_plant.ros.conversions import message_fields
 from balancer_plant.ros.link_node import LINK_INPUT
-from balancer_plant.ros.spin import STOP_SIGNALS
+from balancer_plant.ros.spin import STOP_SIGNALS, freeze_start_up_heap
 from balancer_plant.run_token import new_token
 from balancer_plant.topics import (
     CONTROLLER_STATE,
@@ -509,6 +509,7 @@ def run_graph(scenario: Scenario, params: GraphParams, bag: Path | None, *,
         try:
             graph.start_nodes()
             graph.connect()
+            freeze_start_up_heap()  # this process's nodes (one process) and the recorder too
             graph.start()
             started = time.perf_counter()
             fault = graph.run(progress)

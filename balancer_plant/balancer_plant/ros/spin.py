@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -63,6 +64,7 @@ def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
         return 2
     executor = EventsExecutor()
     executor.add_node(node)
+    freeze_start_up_heap()
     try:
         spin(executor, node.context, lambda: bool(stopping))
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -72,6 +74,20 @@ def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
         node.destroy_node()
         rclpy.try_shutdown()  # type: ignore[attr-defined]
     return 0
+
+
+def freeze_start_up_heap() -> None:
+    """Collect the start-up garbage, then move every surviving object (the imported modules of
+    numpy, scipy, rclpy and the node itself) out of the garbage collector's sight (gc.freeze).
+
+    Called once a node is built, before it runs. Without it the interpreter's first full
+    collection (gen 2) comes early in every run, once some 70 000 message objects have been
+    allocated, and walks the whole start-up heap: measured 40-160 ms per process on this 2-core
+    machine, longer than the 50 ms command watchdog, which then tripped in real time. After the
+    freeze a full collection walks only what the run allocated since.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def spin(executor: Executor, context: Context,
