@@ -115,7 +115,9 @@ class LawSchedule:
     references: list[Reference] = field(default_factory=list)
     """Each row's reference (to replay a step in Python)."""
     row_of: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    """The row of each sample."""
+    """The row of each sample (set for samples 0..stop-1, the only ones the loop reads)."""
+    law: int = 0
+    """The compiled law's LAW_* code (:attr:`CompiledLaw.law`)."""
     stop: int = 0
     """Samples 0..stop-1 have a row; stop < samples when retargeting failed at ``stop``."""
     error: TargetError | None = None
@@ -131,8 +133,10 @@ class SimulationRun:
         self.model = self.plant.model
         self.period = scenario.control_period
         self.samples = round(scenario.duration / self.period) + 1
-        self.block = allocate_block(self.samples)
-        """The trace's columns as rows (SERIES order): the compiled loop writes them in place."""
+        self.block = allocate_block(self.samples, zeros=False)
+        """The trace's columns as rows (SERIES order): the compiled loop writes them in place.
+        Unset: both engines write each sample's whole row, and a run that stops early (a fall)
+        is cut to the rows written."""
         self.trace = Trace.from_block(
             self.block, scenario=scenario.name, controller=scenario.controller,
             step=step_window(scenario), tracking_window=scenario.tracking_window,
@@ -191,7 +195,7 @@ class SimulationRun:
     def schedule(self) -> LawSchedule:
         """Retarget the controller at every change of the reference, as :meth:`python` does,
         collecting its compiled law's parameters (for :func:`fast_sim.run_loop`)."""
-        plan = LawSchedule(row_of=np.zeros(self.samples, dtype=np.int64), stop=self.samples)
+        plan = LawSchedule(row_of=np.empty(self.samples, dtype=np.int64), stop=self.samples)
         controller = self.control.controller
         for span in fast_sim.plan_spans(self.scenario.command, self.period, self.samples):
             for k in range(span.start, span.start + 1 if span.constant else span.stop):
@@ -206,6 +210,7 @@ class SimulationRun:
                     if law is None:
                         raise BalancerError(f'{controller.name} has no compiled law')
                     plan.rows.append(tuple(law.params))
+                    plan.law = law.law
                     plan.refs.append((sample.q2, sample.q2_dot, self.q1_ref))
                     plan.references.append(sample)
                 stop = span.stop if span.constant else k + 1
@@ -269,15 +274,16 @@ class CompiledLoop:
         plant_stage, sensors, control = run.plant, run.sensors, run.control
         source = plant_stage.plant
         samples = run.samples
-        cfg = np.zeros(fast_sim.CONFIG_FLOATS)
-        icfg = np.zeros(fast_sim.CONFIG_INTS, dtype=np.int64)
-        state = np.zeros(fast_sim.STATE_FLOATS)
-        flags = np.zeros(fast_sim.STATE_INTS, dtype=np.int64)
+        # Filled as lists, made arrays once at the end: a numpy item assignment costs ten times
+        # a list's, and these are some forty of them per run.
+        cfg: list[float] = [0.0] * fast_sim.CONFIG_FLOATS
+        icfg: list[int] = [0] * fast_sim.CONFIG_INTS
+        state: list[float] = [0.0] * fast_sim.STATE_FLOATS
+        flags: list[int] = [0] * fast_sim.STATE_INTS
         cfg[fast_sim.F_PERIOD] = run.period
         cfg[fast_sim.F_L1], cfg[fast_sim.F_L2] = run.model.parameters.l1, run.model.parameters.l2
         controller = control.controller
-        law = controller.compiled_law()
-        icfg[fast_sim.I_LAW] = 0 if law is None else law.law
+        icfg[fast_sim.I_LAW] = plan.law
         if sensors.encoders is not None:
             icfg[fast_sim.I_ENCODERS] = 1
             q1, q2 = sensors.encoders
@@ -330,9 +336,11 @@ class CompiledLoop:
             icfg[fast_sim.I_SUBSTEPS] = source.plant.substeps
         else:
             raise BalancerError(f'the compiled engine has no plant like {type(source).__name__}')
-        self.cfg, self.icfg, self.state, self.flags = cfg, icfg, state, flags
-        self.k_plant = tuple(float(v) for v in run.model.constants)
-        self.k_law = tuple(float(v) for v in controller.model.constants)
+        self.cfg, self.icfg = np.array(cfg, dtype=np.float64), np.array(icfg, dtype=np.int64)
+        self.state = np.array(state, dtype=np.float64)
+        self.flags = np.array(flags, dtype=np.int64)
+        self.k_plant = tuple(map(float, run.model.constants))
+        self.k_law = tuple(map(float, controller.model.constants))
         self.law_rows = np.array(plan.rows or [(0.0,) * 8], dtype=np.float64)
         self.ref_rows = np.array(plan.refs or [(0.0,) * 3], dtype=np.float64)
         self.row_of = plan.row_of

@@ -7,8 +7,9 @@ the state there, and the command held over [t_k, t_k + Ts).
 
 from __future__ import annotations
 
+import copy
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -45,10 +46,15 @@ MAX_STEPS = 1_000_000
 again); 1000 s at the paper's 1 ms period. A longer experiment is several runs."""
 
 
-def allocate_block(samples: int) -> npt.NDArray[np.float64]:
-    """Zeros for every column of a ``samples``-row trace, one row per column of :data:`SERIES`:
-    one allocation, and what the offline simulator's compiled loop writes into directly."""
-    return np.zeros((len(SERIES), samples))
+def allocate_block(samples: int, *, zeros: bool = True) -> npt.NDArray[np.float64]:
+    """Every column of a ``samples``-row trace, one row per column of :data:`SERIES`: one
+    allocation, and what the offline simulator's compiled loop writes into directly.
+
+    ``zeros=False`` leaves the values unset (``np.empty``), for a writer that fills every row it
+    keeps: the offline simulator writes each sample's whole row and cuts the trace at the first
+    row it did not write; zeroing 10 s of samples (1.6 MB) costs more than a short run's loop."""
+    shape = (len(SERIES), samples)
+    return np.zeros(shape) if zeros else np.empty(shape)
 
 
 @dataclass
@@ -127,11 +133,13 @@ class Trace:
         return cls(**columns, **meta)  # type: ignore[arg-type]
 
     def head(self, samples: int) -> Trace:
-        """The first ``samples`` rows (e.g. up to a fall), sharing the metadata."""
-        values = {item.name: getattr(self, item.name) for item in fields(self)}
+        """The first ``samples`` rows (e.g. up to a fall), sharing the metadata: a shallow copy
+        with every column cut the same (so they stay of equal length), no field-by-field rebuild
+        (that was a tenth of a short compiled run's fixed cost)."""
+        cut = copy.copy(self)
         for name, _, _ in SERIES:
-            values[name] = values[name][:samples]
-        return Trace(**values)
+            setattr(cut, name, getattr(self, name)[:samples])
+        return cut
 
     def window(self, start: float, end: float = math.inf) -> npt.NDArray[np.bool_]:
         """Boolean mask of the rows with start <= t <= end."""

@@ -11,6 +11,7 @@ docs/imperfections.md for the agreement with finer steps and the energy balance.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 from balancer_plant.dynamics import Constants, accelerations, rk4_step_from, state_terms
@@ -91,9 +92,13 @@ def servo_period(k: Constants, motor: tuple[float, float, float, float],
             saturated, electrical, copper, back_emf, motor_shaft, joint)
 
 
+@functools.lru_cache(maxsize=256)
 def with_rotor_inertia(parameters: RobotParameters, actuator: ActuatorParameters
                        ) -> RobotParameters:
-    """The robot with the rotor inertia times ratio^2 added at the hip (Sect. 7.2 v)."""
+    """The robot with the rotor inertia times ratio^2 added at the hip (Sect. 7.2 v).
+
+    Memoised (both arguments are frozen, the result too): checking the new parameters was a
+    tenth of a short compiled run's fixed cost, and a sweep builds the same plant every run."""
     return replace(parameters, hip_inertia=parameters.hip_inertia + actuator.reflected_inertia)
 
 
