@@ -20,7 +20,7 @@ setup(
     license='Apache-2.0',
     python_requires='>=3.10',
     entry_points={'console_scripts': [
-        'balancer-sim = balancer_bringup_scripts.cli_sim:main',
+        'balancer-sim = balancer_bringup_scripts.entry:balancer_sim',
         'balancer-bag = balancer_bringup_scripts.cli_bag:main',
         'balancer-bringup = balancer_bringup_scripts.ros.bringup:main',
         'balancer-cmd = balancer_bringup_scripts.ros.cli_cmd:main',

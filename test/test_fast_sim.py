@@ -24,6 +24,7 @@ import pytest
 from balancer_bringup_scripts import fast_sim
 from balancer_bringup_scripts.fields import ScenarioError
 from balancer_bringup_scripts.imperfections import Imperfections
+from balancer_bringup_scripts.profile import CommandProfile, Segment
 from balancer_bringup_scripts.scenario import Scenario, load_scenario, shipped_scenarios
 from balancer_bringup_scripts.sim import SimulationRun, simulate
 from balancer_bringup_scripts.trace import SERIES, Trace
@@ -31,7 +32,7 @@ from balancer_control.controllers.base import Controller, Reference
 from balancer_control.controllers.grizzle import ControllerSingularityError
 from balancer_control.registry import CONTROLLERS
 from balancer_plant import jit
-from balancer_plant.errors import BalancerError, ParameterError
+from balancer_plant.errors import BalancerError, ParameterError, TargetError
 from balancer_plant.link_faults import LinkParameters
 from balancer_plant.model import JointState
 from balancer_plant.noise import MeasurementNoise, TorqueNoise
@@ -185,6 +186,21 @@ def test_a_singular_grizzle_law_raises_the_same_error() -> None:
     with pytest.raises(ControllerSingularityError) as compiled:
         simulate(run, engine='compiled')
     assert str(compiled.value) == str(python.value)
+
+
+@needs_numba
+def test_a_target_refused_at_the_start_raises_the_same_error() -> None:
+    """The 2012 law refuses q2d = 2.5 (a link pointing down) at t = 0: before the compiled loop
+    has a law row, both engines raise the retargeting's error, not a missing reference."""
+    run = scenario('straighten', 'angular_momentum_2012', duration=0.5)
+    run = replace(run, command=CommandProfile(2.5, [Segment('step', 0.0, 2.5)]),
+                  step_segment=None)
+    with pytest.raises(TargetError) as python:
+        simulate(run, engine='python')
+    with pytest.raises(TargetError) as compiled:
+        simulate(run, engine='compiled')
+    assert str(compiled.value) == str(python.value)
+    assert str(python.value).startswith('t = 0.000 s:')
 
 
 @needs_numba
