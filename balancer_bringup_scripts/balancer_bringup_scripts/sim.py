@@ -137,12 +137,14 @@ class SimulationRun:
         """The trace's columns as rows (SERIES order): the compiled loop writes them in place.
         Unset: both engines write each sample's whole row, and a run that stops early (a fall)
         is cut to the rows written."""
-        self.trace = Trace.from_block(
-            self.block, scenario=scenario.name, controller=scenario.controller,
-            step=step_window(scenario), tracking_window=scenario.tracking_window,
-            link_lengths=(scenario.robot.l1, scenario.robot.l2),
-            extra={'imperfections': scenario.imperfections.describe()})
-        self.columns = tuple(self.block)
+        self.meta: dict[str, object] = {
+            'scenario': scenario.name, 'controller': scenario.controller,
+            'step': step_window(scenario), 'tracking_window': scenario.tracking_window,
+            'link_lengths': (scenario.robot.l1, scenario.robot.l2),
+            'extra': {'imperfections': scenario.imperfections.describe()}}
+        """The trace's metadata (:class:`Trace`'s fields after the columns)."""
+        self.fall: tuple[float, str] | None = None
+        """(time, reason) of the fall, once :meth:`fallen` has seen it."""
         self.reference: Reference | None = None
         self.q1_ref = 0.0
         self.progress = progress
@@ -152,8 +154,17 @@ class SimulationRun:
         """Whether the plant has fallen at sample k (then the trace says when and why)."""
         reason = fall_reason(self.model, self.plant.state)
         if reason:
-            self.trace.fall_time, self.trace.fall_reason = k * self.period, reason
+            self.fall = (k * self.period, reason)
         return bool(reason)
+
+    def trace(self, samples: int) -> Trace:
+        """The trace of samples 0..samples-1: the block's first columns (no copy), the fall.
+
+        Made once, at the end, of the length the run reached: a fallen run's trace is not
+        built whole and then cut (that was a tenth of a short compiled run's fixed cost)."""
+        block = self.block if samples == self.samples else self.block[:, :samples]
+        fall_time, reason = self.fall if self.fall is not None else (None, '')
+        return Trace.from_block(block, fall_time=fall_time, fall_reason=reason, **self.meta)
 
     def retarget(self, t: float) -> Reference:
         """The command at t; a new one retargets the controller (recomputing its gains)."""
@@ -170,7 +181,7 @@ class SimulationRun:
     def python(self, start: int, stop: int) -> int | None:
         """Periods start..stop-1 one by one in Python; the sample index of a fall, or None."""
         plant, sensors, control, period = self.plant, self.sensors, self.control, self.period
-        columns, progress = self.columns, self.progress
+        columns, progress = tuple(self.block), self.progress
         for k in range(start, stop):
             t = k * period
             state = plant.state
@@ -238,12 +249,12 @@ class SimulationRun:
             self.replay(plan, n - 1, loop.law_before, loop.estimate(n - 1))
         if code != FALL_NONE or (n < self.samples and self.fallen(n)):
             self.fallen(n)
-            return self.trace.head(n)
+            return self.trace(n)
         if plan.error is not None:
             raise plan.error
         if self.progress is not None:
             self.progress(1.0)
-        return self.trace
+        return self.trace(self.samples)
 
     def replay(self, plan: LawSchedule, k: int, law_state: npt.NDArray[np.float64],
                estimate: JointState) -> None:
@@ -260,10 +271,10 @@ class SimulationRun:
             return self.compiled()
         fell_at = self.python(0, self.samples)
         if fell_at is not None:
-            return self.trace.head(fell_at)
+            return self.trace(fell_at)
         if self.progress is not None:
             self.progress(1.0)
-        return self.trace
+        return self.trace(self.samples)
 
 
 class CompiledLoop:
