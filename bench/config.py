@@ -14,6 +14,9 @@ class Config:
     """Simulated seconds of the timed runs (sections 1, 4)."""
     repeat: int = 5
     """Repeats of each fast timing; best and median are reported."""
+    compiled_repeat: int = 20
+    """Repeats of each compiled-engine timing (section 1): a run is a few ms, so one burst of the
+    other sessions' load spoils many of 5 repeats, and 20 cost under a second per controller."""
     slow_repeat: int = 2
     """Repeats of the slow timings (solve_ivp with one call per period)."""
     reference_substeps: int = 100
@@ -29,8 +32,8 @@ class Config:
 
 
 FULL = Config('full')
-SMOKE = Config('smoke', duration=0.2, repeat=1, slow_repeat=1, reference_substeps=4,
-               control_steps=200, scaling_durations=(0.1, 0.2), bag_durations=(0.1,),
-               peer_timeout=120.0)
+SMOKE = Config('smoke', duration=0.2, repeat=1, compiled_repeat=1, slow_repeat=1,
+               reference_substeps=4, control_steps=200, scaling_durations=(0.1, 0.2),
+               bag_durations=(0.1,), peer_timeout=120.0)
 CONFIGS = {config.name: config for config in (FULL, SMOKE)}
 """The configurations by name (--config)."""

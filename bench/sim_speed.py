@@ -112,9 +112,9 @@ def controllers_rtf(config: Config) -> dict[str, Any]:
         imperfect = straighten(controller=name, imperfect=True, duration=config.duration)
         out[name] = {
             'perfect': time_simulate(perfect, config.repeat),
-            'compiled': time_compiled(perfect, config.repeat),
+            'compiled': time_compiled(perfect, config.compiled_repeat),
             'imperfect': time_simulate(imperfect, config.repeat),
-            'imperfect_compiled': time_compiled(imperfect, config.repeat)}
+            'imperfect_compiled': time_compiled(imperfect, config.compiled_repeat)}
     return out
 
 
