@@ -97,8 +97,9 @@ def with_rotor_inertia(parameters: RobotParameters, actuator: ActuatorParameters
                        ) -> RobotParameters:
     """The robot with the rotor inertia times ratio^2 added at the hip (Sect. 7.2 v).
 
-    Memoised (both arguments are frozen, the result too): checking the new parameters was a
-    tenth of a short compiled run's fixed cost, and a sweep builds the same plant every run."""
+    Memoised (both arguments are frozen, the result too): checking the new parameters took
+    20 us of a fallen compiled run's 0.3-0.5 ms fixed cost, and a sweep builds the same plant
+    every run."""
     return replace(parameters, hip_inertia=parameters.hip_inertia + actuator.reflected_inertia)
 
 
