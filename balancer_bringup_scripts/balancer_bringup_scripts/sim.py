@@ -115,7 +115,9 @@ class LawSchedule:
     references: list[Reference] = field(default_factory=list)
     """Each row's reference (to replay a step in Python)."""
     row_of: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    """The row of each sample."""
+    """The row of each sample (set for samples 0..stop-1, the only ones the loop reads)."""
+    law: int = 0
+    """The compiled law's LAW_* code (:attr:`CompiledLaw.law`)."""
     stop: int = 0
     """Samples 0..stop-1 have a row; stop < samples when retargeting failed at ``stop``."""
     error: TargetError | None = None
@@ -131,14 +133,18 @@ class SimulationRun:
         self.model = self.plant.model
         self.period = scenario.control_period
         self.samples = round(scenario.duration / self.period) + 1
-        self.block = allocate_block(self.samples)
-        """The trace's columns as rows (SERIES order): the compiled loop writes them in place."""
-        self.trace = Trace.from_block(
-            self.block, scenario=scenario.name, controller=scenario.controller,
-            step=step_window(scenario), tracking_window=scenario.tracking_window,
-            link_lengths=(scenario.robot.l1, scenario.robot.l2),
-            extra={'imperfections': scenario.imperfections.describe()})
-        self.columns = tuple(self.block)
+        self.block = allocate_block(self.samples, zeros=False)
+        """The trace's columns as rows (SERIES order): the compiled loop writes them in place.
+        Unset: both engines write each sample's whole row, and a run that stops early (a fall)
+        is cut to the rows written."""
+        self.meta: dict[str, object] = {
+            'scenario': scenario.name, 'controller': scenario.controller,
+            'step': step_window(scenario), 'tracking_window': scenario.tracking_window,
+            'link_lengths': (scenario.robot.l1, scenario.robot.l2),
+            'extra': {'imperfections': scenario.imperfections.describe()}}
+        """The trace's metadata (:class:`Trace`'s fields after the columns)."""
+        self.fall: tuple[float, str] | None = None
+        """(time, reason) of the fall, once :meth:`fallen` has seen it."""
         self.reference: Reference | None = None
         self.q1_ref = 0.0
         self.progress = progress
@@ -148,8 +154,17 @@ class SimulationRun:
         """Whether the plant has fallen at sample k (then the trace says when and why)."""
         reason = fall_reason(self.model, self.plant.state)
         if reason:
-            self.trace.fall_time, self.trace.fall_reason = k * self.period, reason
+            self.fall = (k * self.period, reason)
         return bool(reason)
+
+    def trace(self, samples: int) -> Trace:
+        """The trace of samples 0..samples-1: the block's first columns (no copy), the fall.
+
+        Made once, at the end, of the length the run reached: a fallen run's trace is not
+        built whole and then cut (building and cutting took 30-40 us of its fixed cost)."""
+        block = self.block if samples == self.samples else self.block[:, :samples]
+        fall_time, reason = self.fall if self.fall is not None else (None, '')
+        return Trace.from_block(block, fall_time=fall_time, fall_reason=reason, **self.meta)
 
     def retarget(self, t: float) -> Reference:
         """The command at t; a new one retargets the controller (recomputing its gains)."""
@@ -166,7 +181,7 @@ class SimulationRun:
     def python(self, start: int, stop: int) -> int | None:
         """Periods start..stop-1 one by one in Python; the sample index of a fall, or None."""
         plant, sensors, control, period = self.plant, self.sensors, self.control, self.period
-        columns, progress = self.columns, self.progress
+        columns, progress = tuple(self.block), self.progress
         for k in range(start, stop):
             t = k * period
             state = plant.state
@@ -191,7 +206,7 @@ class SimulationRun:
     def schedule(self) -> LawSchedule:
         """Retarget the controller at every change of the reference, as :meth:`python` does,
         collecting its compiled law's parameters (for :func:`fast_sim.run_loop`)."""
-        plan = LawSchedule(row_of=np.zeros(self.samples, dtype=np.int64), stop=self.samples)
+        plan = LawSchedule(row_of=np.empty(self.samples, dtype=np.int64), stop=self.samples)
         controller = self.control.controller
         for span in fast_sim.plan_spans(self.scenario.command, self.period, self.samples):
             for k in range(span.start, span.start + 1 if span.constant else span.stop):
@@ -206,6 +221,7 @@ class SimulationRun:
                     if law is None:
                         raise BalancerError(f'{controller.name} has no compiled law')
                     plan.rows.append(tuple(law.params))
+                    plan.law = law.law
                     plan.refs.append((sample.q2, sample.q2_dot, self.q1_ref))
                     plan.references.append(sample)
                 stop = span.stop if span.constant else k + 1
@@ -233,12 +249,12 @@ class SimulationRun:
             self.replay(plan, n - 1, loop.law_before, loop.estimate(n - 1))
         if code != FALL_NONE or (n < self.samples and self.fallen(n)):
             self.fallen(n)
-            return self.trace.head(n)
+            return self.trace(n)
         if plan.error is not None:
             raise plan.error
         if self.progress is not None:
             self.progress(1.0)
-        return self.trace
+        return self.trace(self.samples)
 
     def replay(self, plan: LawSchedule, k: int, law_state: npt.NDArray[np.float64],
                estimate: JointState) -> None:
@@ -255,10 +271,10 @@ class SimulationRun:
             return self.compiled()
         fell_at = self.python(0, self.samples)
         if fell_at is not None:
-            return self.trace.head(fell_at)
+            return self.trace(fell_at)
         if self.progress is not None:
             self.progress(1.0)
-        return self.trace
+        return self.trace(self.samples)
 
 
 class CompiledLoop:
@@ -269,15 +285,16 @@ class CompiledLoop:
         plant_stage, sensors, control = run.plant, run.sensors, run.control
         source = plant_stage.plant
         samples = run.samples
-        cfg = np.zeros(fast_sim.CONFIG_FLOATS)
-        icfg = np.zeros(fast_sim.CONFIG_INTS, dtype=np.int64)
-        state = np.zeros(fast_sim.STATE_FLOATS)
-        flags = np.zeros(fast_sim.STATE_INTS, dtype=np.int64)
+        # Filled as lists, made arrays once at the end: a numpy item assignment costs ten times
+        # a list's, and these are some forty of them per run.
+        cfg: list[float] = [0.0] * fast_sim.CONFIG_FLOATS
+        icfg: list[int] = [0] * fast_sim.CONFIG_INTS
+        state: list[float] = [0.0] * fast_sim.STATE_FLOATS
+        flags: list[int] = [0] * fast_sim.STATE_INTS
         cfg[fast_sim.F_PERIOD] = run.period
         cfg[fast_sim.F_L1], cfg[fast_sim.F_L2] = run.model.parameters.l1, run.model.parameters.l2
         controller = control.controller
-        law = controller.compiled_law()
-        icfg[fast_sim.I_LAW] = 0 if law is None else law.law
+        icfg[fast_sim.I_LAW] = plan.law
         if sensors.encoders is not None:
             icfg[fast_sim.I_ENCODERS] = 1
             q1, q2 = sensors.encoders
@@ -330,9 +347,11 @@ class CompiledLoop:
             icfg[fast_sim.I_SUBSTEPS] = source.plant.substeps
         else:
             raise BalancerError(f'the compiled engine has no plant like {type(source).__name__}')
-        self.cfg, self.icfg, self.state, self.flags = cfg, icfg, state, flags
-        self.k_plant = tuple(float(v) for v in run.model.constants)
-        self.k_law = tuple(float(v) for v in controller.model.constants)
+        self.cfg, self.icfg = np.array(cfg, dtype=np.float64), np.array(icfg, dtype=np.int64)
+        self.state = np.array(state, dtype=np.float64)
+        self.flags = np.array(flags, dtype=np.int64)
+        self.k_plant = tuple(map(float, run.model.constants))
+        self.k_law = tuple(map(float, controller.model.constants))
         self.law_rows = np.array(plan.rows or [(0.0,) * 8], dtype=np.float64)
         self.ref_rows = np.array(plan.refs or [(0.0,) * 3], dtype=np.float64)
         self.row_of = plan.row_of
