@@ -45,10 +45,15 @@ MAX_STEPS = 1_000_000
 again); 1000 s at the paper's 1 ms period. A longer experiment is several runs."""
 
 
-def allocate_block(samples: int) -> npt.NDArray[np.float64]:
-    """Zeros for every column of a ``samples``-row trace, one row per column of :data:`SERIES`:
-    one allocation, and what the offline simulator's compiled loop writes into directly."""
-    return np.zeros((len(SERIES), samples))
+def allocate_block(samples: int, *, zeros: bool = True) -> npt.NDArray[np.float64]:
+    """Every column of a ``samples``-row trace, one row per column of :data:`SERIES`: one
+    allocation, and what the offline simulator's compiled loop writes into directly.
+
+    ``zeros=False`` leaves the values unset (``np.empty``), for a writer that fills every row it
+    keeps: the offline simulator writes each sample's whole row and cuts the trace at the first
+    row it did not write (zeroing 10 s of samples, 1.6 MB, took 40 us: a few % of a fallen run)."""
+    shape = (len(SERIES), samples)
+    return np.zeros(shape) if zeros else np.empty(shape)
 
 
 @dataclass

@@ -14,10 +14,12 @@ waits, ``resend_after``) gets the same messages again; the stage does not sample
 from __future__ import annotations
 
 import argparse
+from functools import partial
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState as JointStateMsg
 
+from balancer_control.sensor_stage import SensorSample
 from balancer_control.stage_specs import SENSOR_PARAMS, SensorSpec
 from balancer_plant.answers import LastAnswer
 from balancer_plant.errors import BalancerError
@@ -47,7 +49,8 @@ PARAMS: list[Param] = [
 
 
 class SensorNode(Node):
-    """Owns a SensorStage: one measured and one estimated JointState per true one."""
+    """Owns a SensorStage: a measured and an estimated JointState per true one (per the newest
+    of those queued, when it fell behind)."""
 
     def __init__(self, name: str = 'sensors', **kwargs: object) -> None:
         super().__init__(name, **NODE_OPTIONS, **kwargs)  # type: ignore[arg-type]
@@ -62,8 +65,9 @@ class SensorNode(Node):
                                                    STREAM_QOS)
         self.answer = LastAnswer()
         """The messages sent for the latest stamp: a repeat of it gets them again."""
-        self.run_token.subscribe(JointStateMsg, JOINT_STATES, self._on_state,
-                                 state_qos(bool(self.table['latest_only'])), 'joint_states')
+        self.run_token.subscribe(JointStateMsg, JOINT_STATES, self._on_states,
+                                 state_qos(bool(self.table['latest_only'])), 'joint_states',
+                                 batch=True)
 
     @staticmethod
     def _check(values: dict[str, Value]) -> str:
@@ -73,20 +77,35 @@ class SensorNode(Node):
             return str(error)
         return ''
 
-    def _on_state(self, message: JointStateMsg) -> None:
-        ns = stamp_to_ns(message.header.stamp)
-        repeat = self.answer.repeat(ns)
-        if repeat is not None:  # the plant sent this state again: the same answer, unsampled
-            for publisher, sent in repeat:
+    def _on_states(self, messages: list[JointStateMsg]) -> None:
+        """Every queued true state through the encoders and observers (each is one sample of
+        their filters, none may be skipped); the estimate of the newest alone is published.
+
+        Lockstep has one state in flight: one sample, one estimate, as offline. In real time a
+        sensor node that fell behind (a busy core) catches up in one call instead of publishing
+        an estimate per stale state, which the controller (newest only) would drop unread: the
+        loop's work per step then shrinks as it falls behind, instead of a queue growing at every
+        node (docs/ros_graph.md, real time). A state for the stamp sampled last (the lockstep
+        plant's resend) is not sampled again; alone, it gets the same messages again.
+        """
+        newest: tuple[int, SensorSample] | None = None
+        for message in messages:
+            ns = stamp_to_ns(message.header.stamp)
+            if ns == (self.answer.stamp if newest is None else newest[0]):
+                continue
+            state = self.rejections.admit('joint_states', partial(read_joint_state, message,
+                                                                  JOINT_NAMES),
+                                          kept='no measured or estimated state for this stamp; '
+                                               'encoders and observers as after the last valid '
+                                               'one')
+            if state is not None:
+                newest = ns, self.stage.sample(state)
+        if newest is None:
+            repeat = self.answer.repeat(ns)
+            for publisher, sent in repeat or ():  # the plant sent this state again: unsampled
                 publisher.publish(sent)
             return
-        state = self.rejections.admit('joint_states',
-                                      lambda: read_joint_state(message, JOINT_NAMES),
-                                      kept='no measured or estimated state for this stamp; '
-                                           'encoders and observers as after the last valid one')
-        if state is None:
-            return
-        sample = self.stage.sample(state)
+        ns, sample = newest
         estimate = sample.estimate
         answer = [(self.estimated_pub, self.run_token.mark(joint_state(
             ns, JOINT_NAMES, (estimate.q1, estimate.q2), (estimate.q1_dot, estimate.q2_dot))))]
