@@ -41,16 +41,17 @@ class RunToken:
         stranger's flood costs little and never reaches ``callback``.
 
         ``batch``: ``callback`` gets a list, the message that woke the node and every one queued
-        behind it (oldest first), taken at once: a node that fell behind works through its
-        queue in one call and answers only the newest (the sensors: their observers need every
-        sample, the controller only the newest estimate). One message in flight (lockstep):
-        a list of one.
+        behind it (oldest first, at most the queue's depth), taken at once: a node that fell
+        behind works through its queue in one call and answers only the newest (the sensors:
+        their observers need every sample, the controller only the newest estimate). One message
+        in flight (lockstep): a list of one.
         """
         expected, reject = self._expected, self.rejections.reject
         refused = f'{input_name} token'
         reason = (f'{topic}: header.frame_id is not this run\'s token: a stranger\'s message, '
                   f'or another graph\'s')
         raw = bool(self.token)
+        drain = qos.depth or BATCH_LIMIT
 
         def admit(taken: Any) -> Any:
             """The message, or None for one refused on its token."""
@@ -68,13 +69,19 @@ class RunToken:
                     callback(message)
                 return
             messages = [] if message is None else [message]
-            while (more := queued(subscription)) is not None:
+            for _ in range(drain):  # at most what the queue holds: a stranger's flood refills it
+                if (more := queued(subscription)) is None:  # as fast as this takes, for as long
+                    break  # as the flood lasts, while no other callback runs
                 if (message := admit(more)) is not None:
                     messages.append(message)
             if messages:
                 callback(messages)
         subscription = self.node.create_subscription(msg_type, topic, take, qos, raw=raw)
         return subscription
+
+
+BATCH_LIMIT = 1000
+"""Messages a batch takes at most from a keep-all queue (a keep-last one: its depth)."""
 
 
 def queued(subscription: Subscription) -> Any:
