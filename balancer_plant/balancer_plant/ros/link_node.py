@@ -27,7 +27,7 @@ from balancer_plant.parameters import Param
 from balancer_plant.ros.conversions import stamp_to_ns
 from balancer_plant.ros.diagnostics import Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
-from balancer_plant.ros.qos import STREAM_QOS
+from balancer_plant.ros.qos import STREAM_QOS, STREAM_READER_QOS
 from balancer_plant.ros.run_token import RunToken
 from balancer_plant.ros.spin import run_node
 from balancer_plant.run_token import RUN_TOKEN_PARAM
@@ -61,7 +61,7 @@ class LinkNode(Node):
         """The plant's latest /clock (ns of sim time)."""
         self.command_pub = self.create_publisher(HipCommand, HIP_COMMAND, STREAM_QOS)
         self.input = RunToken(self, self.rejections, str(p['run_token'])).subscribe(
-            HipCommand, LINK_INPUT, self._on_command, STREAM_QOS, 'link/hip_command')
+            HipCommand, LINK_INPUT, self._on_command, STREAM_READER_QOS, 'link/hip_command')
         self.create_subscription(Clock, CLOCK, self._on_clock, STREAM_QOS)
         self.create_service(LinkStatus, '~/status', self._on_status)
 

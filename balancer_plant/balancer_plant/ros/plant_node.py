@@ -45,7 +45,7 @@ from balancer_plant.plant_stage import PeriodRecord
 from balancer_plant.ros.conversions import joint_state, stamp
 from balancer_plant.ros.diagnostics import PublisherWatch, Rejections
 from balancer_plant.ros.parameters import NODE_OPTIONS, ParameterTable
-from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS
+from balancer_plant.ros.qos import LATEST_QOS, STREAM_QOS, STREAM_READER_QOS
 from balancer_plant.ros.run_token import RunToken
 from balancer_plant.ros.spin import run_node
 from balancer_plant.run_token import RUN_TOKEN_PARAM
@@ -155,7 +155,7 @@ class PlantNode(Node):
         self.joint_pub = self.create_publisher(JointStateMsg, JOINT_STATES, STREAM_QOS)
         self.status_pub = self.create_publisher(PlantStatus, PLANT_STATUS, STREAM_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, ROBOT_MARKERS, 10)
-        self.run_token.subscribe(HipCommand, HIP_COMMAND, self._on_command, STREAM_QOS,
+        self.run_token.subscribe(HipCommand, HIP_COMMAND, self._on_command, STREAM_READER_QOS,
                                  'hip_command')
         self.create_service(Trigger, '~/start', self._on_start)
         self.publishers_watch = PublisherWatch(self, self.rejections, {

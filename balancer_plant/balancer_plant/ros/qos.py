@@ -42,6 +42,16 @@ answers the present step instead of working through a queue of stale ones (measu
 to 400 periods late and a fall in separate processes with the deep queue). In lockstep they keep
 STREAM_QOS's deep queue: a keep-last-1 reader lets a stranger's flood push the graph's own message
 out before the run-token check sees it (test_flood.py)."""
+STREAM_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The nodes' per-step readers in lockstep (the plant's /hip_command, the sensors' and the
+controller's states): keep all. A stranger's flood (issue 14) outruns a node's takes; a keep-last
+queue then pushed the graph's own message out before it was taken, for good (DDS resends no
+evicted sample: measured, a flood of 10 k/s against takes of 5 k/s stalled lockstep in separate
+processes, resends every 0.25 s included, since each resent answer was pushed out the same way).
+A full keep-all queue refuses a new sample instead, and the reliable writer sends it again once
+there is room: the flood slows the run, never loses its message (Fast DDS: up to 5000 samples)."""
 SCHEDULE_QOS = STREAM_QOS
 """Setpoints and trajectories as the balancer's nodes publish them: published ahead of time and
 kept (transient local, the last 1000) for subscribers that join later: the per-step profile."""
@@ -63,14 +73,14 @@ Keeps all, as SCHEDULE_READER_QOS."""
 LATEST_ONLY = Param('latest_only', False, '', 'read only the newest state (keep last 1), so a '
                     'node that fell behind answers the present step (real time: the bringup sets '
                     'it, except for sensors with observers, which need every sample); false '
-                    'keeps a deep queue, which a stranger\'s flood cannot empty of the graph\'s '
-                    'own message (lockstep)')
-"""The sensor and controller nodes' choice of state reader: LATEST_QOS or STREAM_QOS."""
+                    'keeps every state (keep all), so a stranger\'s flood cannot push the '
+                    'graph\'s own message out (lockstep)')
+"""The sensor and controller nodes' choice of state reader: LATEST_QOS or STREAM_READER_QOS."""
 
 
 def state_qos(latest_only: bool) -> QoSProfile:
     """The QoS of a loop state reader (the sensors' /joint_states, the controller's estimate)."""
-    return LATEST_QOS if latest_only else STREAM_QOS
+    return LATEST_QOS if latest_only else STREAM_READER_QOS
 
 
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
