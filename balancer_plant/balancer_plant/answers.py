@@ -19,11 +19,18 @@ class LastAnswer:
         self.stamp: int | None = None
         self.messages: tuple[tuple[Any, Any], ...] = ()
 
-    def repeat(self, stamp: int) -> tuple[tuple[Any, Any], ...] | None:
-        """The (publisher, message) pairs sent for ``stamp`` (ns) if it is the latest answered
-        (possibly none: a stamp that got no command), else None: a new stamp, to be answered."""
-        return self.messages if stamp == self.stamp else None
-
-    def remember(self, stamp: int, *messages: tuple[Any, Any]) -> None:
-        """``stamp`` (ns) is answered with ``messages``, (publisher, message) pairs."""
+    def send(self, stamp: int, *messages: tuple[Any, Any]) -> None:
+        """Publish ``messages``, (publisher, message) pairs, as the answer to ``stamp`` (ns), and
+        keep them for a repeat of it (none: a stamp that got no answer, e.g. no command)."""
+        for publisher, message in messages:
+            publisher.publish(message)
         self.stamp, self.messages = stamp, messages
+
+    def send_again(self, stamp: int) -> bool:
+        """Publish again what was sent for ``stamp`` (ns) if it is the latest answered (True);
+        False for a new stamp, to be answered."""
+        if stamp != self.stamp:
+            return False
+        for publisher, message in self.messages:
+            publisher.publish(message)
+        return True

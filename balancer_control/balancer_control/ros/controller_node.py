@@ -217,10 +217,7 @@ class ControllerNode(Node):
                                    repeat_key='conflict',
                                    kept='the estimate used first for this stamp; no second command')
             return
-        repeat = self.answer.repeat(ns)
-        if repeat is not None:  # the plant sent this state again: the same command, unstepped
-            for publisher, sent in repeat:
-                publisher.publish(sent)
+        if self.answer.send_again(ns):  # the plant sent this state again: the same command
             return
         k = round(ns / self.period_ns)
         self.now = t = k * self.period
@@ -240,7 +237,7 @@ class ControllerNode(Node):
         try:
             output = self.stage.step(estimate)
         except BalancerError as error:  # e.g. Grizzle's law at its singularity
-            self.answer.remember(ns)  # stepped: a repeat gets no command either
+            self.answer.send(ns)  # stepped: a repeat gets no command either
             self.rejections.reject('control_law', f'no command for step {k} (t = {t:.3f} s): '
                                    f'{error}', repeat_key=type(error).__name__, step=k,
                                    kept='no command: the plant times out (lockstep) or its '
@@ -256,8 +253,7 @@ class ControllerNode(Node):
         command = HipCommand(mode=self.mode, value=float(output.command), step=k,
                              q2_reference=reference.q2)
         command.header.stamp = message.header.stamp
-        self.command_pub.publish(self.run_token.mark(command))
-        self.answer.remember(ns, (self.command_pub, command))
+        self.answer.send(ns, (self.command_pub, self.run_token.mark(command)))
 
     def _state(self, message: JointStateMsg, estimate: JointState, torque: float,
                k: int) -> ControllerState:

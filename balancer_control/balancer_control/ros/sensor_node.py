@@ -101,9 +101,7 @@ class SensorNode(Node):
             if state is not None:
                 newest = ns, self.stage.sample(state)
         if newest is None:
-            repeat = self.answer.repeat(ns)
-            for publisher, sent in repeat or ():  # the plant sent this state again: unsampled
-                publisher.publish(sent)
+            self.answer.send_again(ns)  # the plant sent this state again: unsampled
             return
         ns, sample = newest
         estimate = sample.estimate
@@ -112,9 +110,7 @@ class SensorNode(Node):
         if self.measured_pub is not None:
             answer.insert(0, (self.measured_pub, self.run_token.mark(joint_state(
                 ns, JOINT_NAMES, (sample.q1_measured, sample.q2_measured)))))
-        for publisher, sent in answer:
-            publisher.publish(sent)
-        self.answer.remember(ns, *answer)
+        self.answer.send(ns, *answer)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -40,8 +40,8 @@ LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 (``latest_only``) the sensors' and the controller's state readers, so that a node that fell behind
 answers the present step instead of working through a queue of stale ones (measured: commands up
 to 400 periods late and a fall in separate processes with the deep queue). In lockstep they keep
-STREAM_QOS's deep queue: a keep-last-1 reader lets a stranger's flood push the graph's own message
-out before the run-token check sees it (test_flood.py)."""
+every state (STREAM_READER_QOS): a keep-last reader lets a stranger's flood push the graph's own
+message out before the run-token check sees it (test_flood.py)."""
 STREAM_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
