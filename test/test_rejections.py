@@ -219,10 +219,14 @@ class Probe:
                                                                 SCHEDULE_QOS)
         self.publishers[topic].publish(message)
 
-    def listen(self, topic: str, msg_type: Any) -> list[Any]:
-        """Every message the nodes publish on ``topic`` from now on."""
+    def listen(self, topic: str, msg_type: Any, matched: Any = None) -> list[Any]:
+        """Every message the nodes publish on ``topic`` from now on; with ``matched``, a node's
+        publisher that publishes only to subscribers it knows of (the controller's reference),
+        wait until it knows of this one."""
         self.received[topic] = []
         self.node.create_subscription(msg_type, topic, self.received[topic].append, STREAM_QOS)
+        if matched is not None:
+            self.wait_for(lambda: matched.get_subscription_count() > 0, f'{topic} matched')
         return self.received[topic]
 
     def rejections(self, name: str, count: int = 1) -> list[Any]:
@@ -378,18 +382,20 @@ def test_a_bad_trajectory_is_refused_on_arrival_and_the_schedule_kept(
 def test_a_reference_refused_when_due_keeps_the_previous_target_and_the_commands(
         probe: Probe) -> None:
     """A target accepted for eq (12) becomes due after a swap to eq (11), which cannot take it."""
-    controller(probe)
+    node = controller(probe)
     probe.publish('/balance_setpoint', setpoint(2.5, at=0.5))
     probe.wait_for(lambda: probe.reference_status()['setpoints'] == 2, 'both setpoints held')
     result = probe.set_parameter('controller', 'controller', 'angular_momentum_2012')
     assert result.successful, result.reason  # no reference is active yet: nothing refuses it
     commands = probe.listen('/hip_command', HipCommand)
-    references = probe.listen('/joint_states/reference', JointStateMsg)
+    references = probe.listen('/joint_states/reference', JointStateMsg, node.reference_pub)
     for t in (0.0, 1.0, 1.001, 1.002):  # one at a time, as the loop sends them (keep-last 1)
-        answered = len(commands)
+        answered = len(commands), len(references)
         probe.publish('/joint_states/estimated', estimate(t))
-        probe.wait_for(lambda: len(commands) > answered,  # noqa: B023 (waited for right here)
-                       'a command for every estimate')
+        # Two topics: the reference, published first, may still arrive after the command.
+        probe.wait_for(lambda: len(commands) > answered[0]  # noqa: B023 (waited for here)
+                       and len(references) > answered[1],  # noqa: B023
+                       'a command and a reference for every estimate')
     assert len(commands) == 4
     first, second = probe.rejections('controller/reference', 2)
     assert first.message.startswith('t = 1.000 s: ')
@@ -691,7 +697,7 @@ def test_a_law_that_cannot_compute_sends_no_command_says_why_and_goes_on(
 def test_balancer_cmd_reports_the_controllers_verdict(probe: Probe) -> None:
     """A setpoint balancer-cmd itself accepts but the active law cannot balance: the command
     says the controller refused it, with the controller's reason, and exits 2."""
-    controller(probe, controller='angular_momentum_2012')
+    node = controller(probe, controller='angular_momentum_2012')
     cmd = (sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.cli_cmd', 'setpoint')
     refused = probe.run(*cmd, '2.5')
     assert refused.returncode == 2, refused.stderr
@@ -701,7 +707,7 @@ def test_balancer_cmd_reports_the_controllers_verdict(probe: Probe) -> None:
     assert accepted.returncode == 0, accepted.stderr
     assert 'accepted by the controller' in accepted.stdout
     assert probe.reference_status()['rejected'] == 1
-    references = probe.listen('/joint_states/reference', JointStateMsg)
+    references = probe.listen('/joint_states/reference', JointStateMsg, node.reference_pub)
     probe.publish('/joint_states/estimated', estimate(0.0))
     probe.wait_for(lambda: bool(references), 'the reference in effect')
     assert list(references[0].position) == [0.5]  # the accepted setpoint, not 2.5
@@ -755,9 +761,9 @@ def test_a_default_qos_publisher_commands_the_controller_and_each_sample_counts_
 def test_a_late_joining_controller_gets_the_setpoint_a_transient_local_publisher_sent(
         probe: Probe) -> None:
     probe.publish('/balance_setpoint', setpoint(0.25))  # before any controller exists
-    probe.add(ControllerNode)
+    node = probe.add(ControllerNode)
     probe.wait_for(lambda: probe.reference_status()['setpoints'] == 1, 'the setpoint held')
-    references = probe.listen('/joint_states/reference', JointStateMsg)
+    references = probe.listen('/joint_states/reference', JointStateMsg, node.reference_pub)
     probe.publish('/joint_states/estimated', estimate(0.0))
     probe.wait_for(lambda: bool(references), 'the reference in effect')
     assert list(references[0].position) == [0.25]
