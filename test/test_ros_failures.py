@@ -125,6 +125,7 @@ def test_the_bringup_reports_a_safe_state_and_a_fall_and_exits_3(
     assert 'link: delay 0 ms, loss 5 % (seed 0): 200 sent, 7 dropped (3.5 %)' in out
     assert '"missing_commands": 0' in (tmp_path / 'metrics.json').read_text()
     assert graph_params(linked, mode='realtime')[PLANT]['command_watchdog'] == COMMAND_WATCHDOG
+    assert 'hint:' not in err  # the link lost commands, as asked: no overload to hint at
 
 
 def test_a_run_without_a_first_command_reports_the_watchdog_and_the_fall(
@@ -142,6 +143,10 @@ def test_a_run_without_a_first_command_reports_the_watchdog_and_the_fall(
     assert 'FELL at t = 0.200 s' in err
     assert "no metrics: trace column 'q2_ref'" in err  # said, but not instead of the fault
     assert 'settling time' not in out
+    # No link fault was asked for: the graph did not keep up; the user is told what to try.
+    assert 'hint: no link fault was asked for: the graph itself did not answer in time at ' \
+        '1000 Hz' in err
+    assert '--single-process' in err
 def test_real_time_in_separate_processes_starts_its_clock_on_step_0s_own_command(
         tmp_path: Path) -> None:
     """The loop is closed before the clock runs: step 0 is integrated with the controller's

@@ -186,6 +186,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 3
 
 
+def overload_hint(fault: str, scenario: Scenario) -> str:
+    """What to try when the command watchdog tripped on a link without faults: the graph did
+    not keep up with the wall clock ('' for any other fault, or a link that loses or delays)."""
+    link = scenario.imperfections.link
+    if not fault.startswith('command watchdog') or (link is not None
+                                                     and (link.delay or link.loss)):
+        return ''
+    return (f'no link fault was asked for: the graph itself did not answer in time at '
+            f'{1.0 / scenario.control_period:g} Hz on this machine; try --single-process, a '
+            f'lower control rate, a longer --watchdog, or fewer other busy processes '
+            f'(docs/performance.md, section 4b)')
+
+
 def report(result: RunResult, scenario: Scenario, controller: str,
            json_path: Path | None = None) -> int:
     """Metrics table, command counts and plot from the bag (and JSON); the exit code."""
@@ -229,6 +242,9 @@ def report(result: RunResult, scenario: Scenario, controller: str,
             print(f'metrics: {json_path}')
     if result.fault:
         print(f'error: {result.fault}', file=sys.stderr)
+        hint = overload_hint(result.fault, scenario)
+        if hint:
+            print(f'hint: {hint}', file=sys.stderr)
     if trace.fell:
         print(f'FELL at t = {trace.fall_time:.3f} s: {trace.fall_reason}', file=sys.stderr)
     return 3 if result.fault else 1 if trace.fell else 0
