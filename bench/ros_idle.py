@@ -20,6 +20,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
@@ -31,6 +32,12 @@ from sensor_msgs.msg import JointState
 from balancer_plant.ros.conversions import joint_state
 from balancer_plant.ros.qos import STREAM_QOS
 from balancer_plant.ros.spin import run_node
+
+try:
+    from bench.ros_ring import stop_children
+except ImportError:  # a script run without bench/ installed (make test does not install it)
+    sys.path.append(str(Path(__file__).resolve().parent))
+    from ros_ring import stop_children  # type: ignore[import-not-found,no-redef]
 
 TOPIC = '/idle_bench/states'
 WAIT_S = 0.001
@@ -95,10 +102,7 @@ def measure(readers: int, count: int, rounds: int) -> dict[str, float]:
                 best[name] = min(best[name], publish_cost(publisher, count, wait))
         return best
     finally:
-        for child in children:
-            child.terminate()
-        for child in children:
-            child.wait(10)
+        stop_children(children)
         node.destroy_node()
         context.try_shutdown()
 

@@ -85,6 +85,14 @@ class RingResult:
         return self.laps / self.wall_s
 
 
+def stop_children(children: list[subprocess.Popen[bytes]]) -> None:
+    """SIGTERM every child (a project node stops on it), then wait for each."""
+    for child in children:
+        child.terminate()
+    for child in children:
+        child.wait(10)
+
+
 def ring_capacity(laps: int, *, separate_processes: bool, members: int = MEMBERS,
                   timeout: float = 120.0) -> RingResult:
     """Time ``laps`` laps of a ring (members in this process, or one process each)."""
@@ -125,10 +133,7 @@ def ring_capacity(laps: int, *, separate_processes: bool, members: int = MEMBERS
             raise RuntimeError(f'ring stalled after {closer.done} of {laps} laps')
         return RingResult(members, laps, separate_processes, wall)
     finally:
-        for child in children:
-            child.terminate()
-        for child in children:
-            child.wait(10)
+        stop_children(children)
         executor.shutdown()
         for node in (*local, closer):
             node.destroy_node()
