@@ -19,6 +19,8 @@ COMMAND_WATCHDOG = 0.05
 steps without their own command measured in a 5 s real-time run (one process, quiet machine) was
 8 periods; a robot holding a stale torque for 50 ms has not fallen yet."""
 
+TRIPPED = 'command watchdog: no fresh command'
+"""How a tripped watchdog's reason begins (/plant_status.safe_state_reason, the bringup's fault)."""
 
 MAX_WATCHDOG = 3600.0
 """Longest command watchdog bound accepted (s)."""
@@ -89,6 +91,6 @@ class CommandWatchdog:
         last = ('no command at all since the start' if self.newest < 0 else
                 f'the last fresh one answered step {self.newest} and arrived at step '
                 f'{self.seen_at} (t = {self.seen_at * period:.3f} s)')
-        return (f'command watchdog: no fresh command for more than {seconds:g} s '
+        return (f'{TRIPPED} for more than {seconds:g} s '
                 f'({last}); actuator in its safe state from step {self.tripped_at} '
                 f'(t = {self.tripped_at * period:.3f} s), latched')

@@ -46,6 +46,7 @@ from balancer_bringup_scripts.priority import NICE_RANGE, REALTIME_NICE, raise_p
 from balancer_bringup_scripts.ros.graph import NodeInputError, RunResult, link_summary, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_plant.errors import BalancerError
+from balancer_plant.watchdog import TRIPPED
 
 BRINGUP_EPILOG = """\
 examples (run ROS processes through tools/loopback-run, which keeps DDS on loopback):
@@ -190,8 +191,7 @@ def overload_hint(fault: str, scenario: Scenario) -> str:
     """What to try when the command watchdog tripped on a link without faults: the graph did
     not keep up with the wall clock ('' for any other fault, or a link that loses or delays)."""
     link = scenario.imperfections.link
-    if not fault.startswith('command watchdog') or (link is not None
-                                                     and (link.delay or link.loss)):
+    if not fault.startswith(TRIPPED) or (link is not None and (link.delay or link.loss)):
         return ''
     return (f'no link fault was asked for: the graph itself did not answer in time at '
             f'{1.0 / scenario.control_period:g} Hz on this machine; try --single-process, a '
