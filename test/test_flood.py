@@ -141,18 +141,20 @@ def test_states_sent_again_leave_the_lockstep_result_bit_for_bit_unchanged(
         tmp_path: Path, layout: str) -> None:
     """The lockstep plant sends a waiting step's state again (``resend_after``, what undoes a
     message a flood pushed out of a queue): the sensors and the controller answer a repeat with
-    their first answer. With a resend of every step that waits 1 ms, noisy encoders and observers
-    (``--imperfect``: a second sample would draw new noise and step the observers again), the
-    metrics are those of the run that never resends."""
+    their first answer. With a resend of nearly every step (after 0.1 ms of waiting in one
+    process, 0.5 ms across processes, where a round trip takes longer), noisy encoders and
+    observers (``--imperfect``: a second sample would draw new noise and step the observers
+    again), the metrics are those of the run that never resends."""
     runs = {}
-    for name, after in (('never', 0.0), ('every-ms', 0.001)):
+    often = 0.0001 if layout == 'single-process' else 0.0005  # with 1 ms, one process resent
+    for name, after in (('never', 0.0), ('often', often)):  # 0 to 13 of 501 states
         params = tmp_path / f'{name}.yaml'
         params.write_text(f'plant:\n  ros__parameters:\n    resend_after: {after}\n',
                           encoding='utf-8')
         runs[name] = bringup(tmp_path / name, layout,
                              extra=('--imperfect', '--params', str(params)))
     assert 'sent again' not in runs['never'][1]
-    resent = re.findall(r'(\d+) states sent again after 0.001 s', runs['every-ms'][1])
-    assert resent, runs['every-ms'][1][-3000:]  # in one process few steps wait 1 ms (7 seen)
+    resent = re.findall(rf'(\d+) states sent again after {often:g} s', runs['often'][1])
+    assert resent, runs['often'][1][-3000:]
     assert int(resent[0]) >= 1, resent
-    assert runs['every-ms'][0] == runs['never'][0]
+    assert runs['often'][0] == runs['never'][0]
