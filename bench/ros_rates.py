@@ -30,7 +30,13 @@ from typing import Any
 from balancer_bringup_scripts.command_timing import read_command_timing
 from balancer_bringup_scripts.graph_params import graph_params
 from balancer_bringup_scripts.metrics import compute_metrics
-from balancer_bringup_scripts.priority import REALTIME_NICE, raise_priority, this_process_threads
+from balancer_bringup_scripts.priority import (
+    REALTIME_FIFO,
+    REALTIME_NICE,
+    realtime_priority,
+    run_normally,
+    this_process_threads,
+)
 from balancer_bringup_scripts.ros.graph import run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_bringup_scripts.sim import simulate
@@ -43,8 +49,9 @@ LATE_LIMIT = 0.01
 
 
 def busy_loop() -> None:
-    """A CPU-bound neighbour at the normal priority (nice 0, not this bench's): spins until
-    terminated."""
+    """A CPU-bound neighbour at the normal priority (SCHED_OTHER at nice 0, not this bench's):
+    spins until terminated."""
+    run_normally()
     for thread in this_process_threads():
         os.setpriority(os.PRIO_PROCESS, thread, 0)
     while True:
@@ -73,7 +80,9 @@ def rate_case(rate: float, duration: float, *, single_process: bool) -> dict[str
 def run(rates: list[float], duration: float, busy: bool) -> dict[str, Any]:
     """Every layout at every rate (a busy neighbour beside each run if ``busy``)."""
     out: dict[str, Any] = {'duration_s': duration, 'busy_neighbour': busy,
-                           'nice': os.getpriority(os.PRIO_PROCESS, 0), 'offline': {},
+                           'nice': os.getpriority(os.PRIO_PROCESS, 0),
+                           'fifo': os.sched_getparam(0).sched_priority
+                           if os.sched_getscheduler(0) == os.SCHED_FIFO else 0, 'offline': {},
                            'cases': {label: [] for label, _ in LAYOUTS}}
     for rate in rates:
         offline = compute_metrics(simulate(scenario_at(rate, duration), engine='python'))
@@ -110,8 +119,9 @@ def line(label: str, case: dict[str, Any], offline_settling: float | None) -> st
 def table(out: dict[str, Any]) -> list[str]:
     """The printed lines: one row per layout and rate, then the highest rate that holds."""
     neighbour = ', a CPU-bound process (nice 0) beside it' if out['busy_neighbour'] else ''
-    lines = [f"straighten in real time, {out['duration_s']:g} s, recording, graph at nice "
-             f"{out['nice']}{neighbour}", '',
+    policy = f"SCHED_FIFO {out['fifo']}" if out.get('fifo') else f"nice {out['nice']}"
+    lines = [f"straighten in real time, {out['duration_s']:g} s, recording, graph at "
+             f"{policy}{neighbour}", '',
              f"{'layout':20s} {'rate Hz':>7s} {'late %':>7s} {'p50 ms':>7s} {'p99 ms':>7s} "
              f"{'max ms':>8s} {'settle s':>9s} {'offline s':>9s}"]
     for label, cases in out['cases'].items():
@@ -134,13 +144,15 @@ def main() -> None:
                         help='simulated (= wall) s of each run (default 5)')
     parser.add_argument('--busy', action='store_true',
                         help='run a CPU-bound process beside every run')
+    parser.add_argument('--fifo', type=int, default=REALTIME_FIFO,
+                        help=f'the graph\'s SCHED_FIFO priority, as balancer-bringup sets it in '
+                             f'real time (default {REALTIME_FIFO}; 0: the normal policy)')
     parser.add_argument('--nice', type=int, default=REALTIME_NICE,
                         help=f'the graph\'s nice value, as balancer-bringup sets it in real time '
                              f'(default {REALTIME_NICE}; 0: the normal priority)')
     parser.add_argument('--json', help='write the results here')
     args = parser.parse_args()
-    warning = raise_priority(args.nice)
-    if warning:
+    for warning in realtime_priority(args.fifo, args.nice):
         print(f'warning: {warning}', file=sys.stderr)
     try:
         rates = [float(text) for text in args.rates.split(',')]

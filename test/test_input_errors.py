@@ -199,6 +199,10 @@ def test_bringup_checks_its_outputs_before_the_run(tmp_path: Path) -> None:
         bringup_prepare('straighten', '--no-bag', '--watchdog', 'nan')
     with pytest.raises(BalancerError, match=r'--nice must be in -20\.\.19, got 30'):
         bringup_prepare('straighten', '--no-bag', '--nice', '30')
+    with pytest.raises(BalancerError, match=r'--fifo must be 0 \(off\) or in 1\.\.99, got 100'):
+        bringup_prepare('straighten', '--no-bag', '--mode', 'realtime', '--fifo', '100')
+    with pytest.raises(BalancerError, match='--fifo is for --mode realtime'):
+        bringup_prepare('straighten', '--no-bag', '--fifo', '10')
 
 
 # --- repair -----------------------------------------------------------------------------------

@@ -216,19 +216,21 @@ def open_ended_bringup(bag: Path) -> tuple[subprocess.Popen[str], list[str]]:
     return bringup, children
 
 
-def thread_nice_values(pid: str) -> set[int]:
-    """The nice value of every thread of process ``pid`` (field 19 of /proc/PID/task/TID/stat)."""
+def thread_priorities(pid: str) -> set[tuple[int, int, int]]:
+    """(nice, policy, real-time priority) of every thread of process ``pid`` (fields 19, 41 and
+    40 of /proc/PID/task/TID/stat)."""
     values = set()
     for stat in Path(f'/proc/{pid}/task').glob('*/stat'):
-        values.add(int(stat.read_text().rsplit(')', 1)[1].split()[16]))
+        fields = stat.read_text().rsplit(')', 1)[1].split()
+        values.add((int(fields[16]), int(fields[38]), int(fields[37])))
     return values
 
 
-@pytest.mark.skipif(os.geteuid() != 0, reason='lowering a nice value needs CAP_SYS_NICE')
+@pytest.mark.skipif(os.geteuid() != 0, reason='SCHED_FIFO and a lower nice need CAP_SYS_NICE')
 def test_a_real_time_graph_runs_every_node_thread_at_the_raised_priority(tmp_path: Path) -> None:
-    """Real time asks for nice -10 (balancer_bringup_scripts.priority) before rclpy starts, so
-    the bringup's threads and every thread of every node process run ahead of other busy
-    processes; lockstep leaves the priority alone."""
+    """Real time asks for SCHED_FIFO priority 10 and nice -10 (balancer_bringup_scripts.priority)
+    before rclpy starts, so the bringup's threads and every thread of every node process run
+    ahead of other busy processes."""
     bringup = subprocess.Popen(
         [sys.executable, '-P', '-m', 'balancer_bringup_scripts.ros.bringup', 'straighten',
          '--mode', 'realtime', '--duration', '0', '--no-bag', '--quiet'],
@@ -242,7 +244,7 @@ def test_a_real_time_graph_runs_every_node_thread_at_the_raised_priority(tmp_pat
         assert len(children) == 4, children
         time.sleep(1.0)  # the children's DDS threads exist once their nodes do
         for pid in [str(bringup.pid), *children]:
-            assert thread_nice_values(pid) == {-10}, pid
+            assert thread_priorities(pid) == {(-10, os.SCHED_FIFO, 10)}, pid
     finally:
         bringup.send_signal(signal.SIGINT)
         output, _ = bringup.communicate(timeout=60)

@@ -42,7 +42,15 @@ from balancer_bringup_scripts.graph_params import (
     read_params_yaml,
 )
 from balancer_bringup_scripts.metrics import RunMetrics, compute_metrics, format_table
-from balancer_bringup_scripts.priority import NICE_RANGE, REALTIME_NICE, raise_priority
+from balancer_bringup_scripts.priority import (
+    FIFO_RANGE,
+    NICE_RANGE,
+    REALTIME_FIFO,
+    REALTIME_NICE,
+    raise_priority,
+    realtime_priority,
+    run_normally,
+)
 from balancer_bringup_scripts.ros.graph import NodeInputError, RunResult, link_summary, run_graph
 from balancer_bringup_scripts.scenario import Scenario, load_scenario
 from balancer_plant.errors import BalancerError
@@ -83,11 +91,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--duration', type=float, help='simulated time (s); 0 runs until Ctrl-C')
     parser.add_argument('--single-process', action='store_true',
                         help='all nodes in this process, one EventsExecutor')
+    parser.add_argument('--fifo', type=int, metavar='P',
+                        help=f'real time: run the graph under the real-time policy SCHED_FIFO '
+                             f'at priority P ({FIFO_RANGE[0]}..{FIFO_RANGE[1]}; default '
+                             f'{REALTIME_FIFO}), ahead of every normal process, so that other '
+                             f'busy processes do not delay the loop (needs CAP_SYS_NICE or a '
+                             f'limits.conf rtprio entry, else a warning and --nice alone); 0: '
+                             f'not; the report after the run runs at the normal policy')
     parser.add_argument('--nice', type=int, metavar='N',
                         help=f'scheduling priority of the graph (Linux nice, '
                              f'{NICE_RANGE[0]}..{NICE_RANGE[1]}; lower runs first): real time '
-                             f'asks for {REALTIME_NICE} by default, so that other busy processes '
-                             f'do not delay the loop (needs CAP_SYS_NICE, else a warning); '
+                             f'asks for {REALTIME_NICE} by default, the fallback where '
+                             f'SCHED_FIFO is not allowed (needs CAP_SYS_NICE, else a warning); '
                              f'lockstep leaves it as it is')
     parser.add_argument('--json', metavar='FILE', help='also write the metrics as JSON')
     parser.add_argument('--quiet', action='store_true', help='no progress line')
@@ -121,6 +136,12 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, GraphParams, Path | Non
         raise ScenarioError('--bag and --no-bag exclude each other')
     if args.nice is not None and not NICE_RANGE[0] <= args.nice <= NICE_RANGE[1]:
         raise ScenarioError(f'--nice must be in {NICE_RANGE[0]}..{NICE_RANGE[1]}, got {args.nice}')
+    if args.fifo is not None and args.fifo != 0 and not FIFO_RANGE[0] <= args.fifo <= FIFO_RANGE[1]:
+        raise ScenarioError(f'--fifo must be 0 (off) or in {FIFO_RANGE[0]}..{FIFO_RANGE[1]}, '
+                            f'got {args.fifo}')
+    if args.fifo and mode != 'realtime':
+        raise ScenarioError('--fifo is for --mode realtime: lockstep waits for every answer, so '
+                            'other processes only slow it down')
     stamp = time.strftime('%Y%m%d-%H%M%S')
     bag = Path(args.bag) if args.bag else Path('out') / scenario.name / f'bag-{stamp}'
     if args.json:
@@ -159,11 +180,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'error: {error}', file=sys.stderr)
         return 2
     realtime = params[PLANT]['mode'] == 'realtime'
-    nice = args.nice if args.nice is not None else REALTIME_NICE if realtime else None
-    if nice is not None:  # before rclpy starts: its threads and every node process inherit it
-        warning = raise_priority(nice)
-        if warning:
-            print(f'warning: {warning}', file=sys.stderr)
+    # Before rclpy starts: its threads and every node process inherit the priority.
+    warnings = []
+    if realtime:
+        warnings = realtime_priority(REALTIME_FIFO if args.fifo is None else args.fifo,
+                                     REALTIME_NICE if args.nice is None else args.nice)
+    elif args.nice is not None:
+        warnings = [raise_priority(args.nice)]
+    for warning in filter(None, warnings):
+        print(f'warning: {warning}', file=sys.stderr)
     long_run = scenario.duration / scenario.control_period > 2000 and not args.quiet
     label = f'{scenario.name} [{params[CONTROLLER]["controller"]}, {params[PLANT]["mode"]}]'
     try:
@@ -172,6 +197,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BalancerError as error:
         print(f'error: {error}', file=sys.stderr)
         return 3
+    finally:
+        run_normally()  # the graph has stopped: the report must not run ahead of everything
     try:
         return report(result, scenario, str(params[CONTROLLER]['controller']),
                       Path(args.json) if args.json else None)
