@@ -1,9 +1,12 @@
-"""A node process that dies with the bringup that started it, even when the bringup is killed.
+"""A node process that starts when its bringup says so and dies with it, even when it is killed.
 
 The bringup names itself in :data:`PARENT_ENV`; a node started with it asks the kernel for a
 parent-death signal (Linux ``prctl(PR_SET_PDEATHSIG, SIGKILL)``), then checks that the parent is
-still the one named (it may have died before the request). Without the variable, or off Linux,
-nothing happens: a node started by hand lives on its own.
+still the one named (it may have died before the request). With :data:`START_GATE_ENV` set, the
+node imports its modules and then waits for the line ``go`` on its stdin before rclpy starts: the
+bringup starts its processes first and looks for another graph on the domain while they import
+(seconds on a small machine), and only then lets them on the domain. Without the variables, or
+off Linux, nothing happens: a node started by hand lives on its own and starts at once.
 """
 
 from __future__ import annotations
@@ -13,9 +16,14 @@ import ctypes.util
 import os
 import signal
 import sys
+from typing import TextIO
 
 PARENT_ENV = 'BALANCER_PARENT_PID'
 """Environment variable holding the pid of the process a node must not outlive."""
+START_GATE_ENV = 'BALANCER_START_GATE'
+"""Environment variable: set (to 1), the node waits for ``go`` on stdin before rclpy starts."""
+START_LINE = 'go'
+"""The line that lets a gated node start."""
 PR_SET_PDEATHSIG = 1
 """prctl option: the signal this process gets when its parent thread exits (linux/prctl.h)."""
 
@@ -32,3 +40,13 @@ def die_with_parent(environ: dict[str, str] | None = None) -> bool:
     if os.getppid() != int(value):  # the parent died before the request: follow it now
         os._exit(3)
     return True
+
+
+def wait_at_start_gate(environ: dict[str, str] | None = None,
+                       stream: TextIO | None = None) -> bool:
+    """With :data:`START_GATE_ENV` set, block until the bringup writes ``go`` on stdin (True)
+    or closes it without (False: the bringup stops, the node must not start); True at once
+    without the variable."""
+    if not (os.environ if environ is None else environ).get(START_GATE_ENV):
+        return True
+    return (sys.stdin if stream is None else stream).readline().strip() == START_LINE

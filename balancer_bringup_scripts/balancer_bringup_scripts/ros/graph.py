@@ -263,28 +263,34 @@ class Graph:
             raise GraphError(found[-1])
 
     def start_nodes(self) -> None:
-        """Start the four nodes (processes, or node objects in this executor)."""
-        self.check_domain()
+        """Start the four nodes (processes, or node objects in this executor) once no other
+        graph is seen on the domain; node processes import their modules meanwhile."""
         if self.single_process:
-            from balancer_bringup_scripts.ros.reference_node import ReferenceNode  # noqa: PLC0415
-            from balancer_control.ros.controller_node import ControllerNode  # noqa: PLC0415
-            from balancer_control.ros.sensor_node import SensorNode  # noqa: PLC0415
-            from balancer_plant.ros.link_node import LinkNode  # noqa: PLC0415
-            from balancer_plant.ros.plant_node import PlantNode  # noqa: PLC0415
-            args = ['--ros-args', '--params-file', str(self.params_file)]
-            classes: list[Any] = [PlantNode, SensorNode, ControllerNode, ReferenceNode]
-            for cls in classes + ([LinkNode] if self.linked else []):
-                remap = LINK_REMAP if self.linked and cls is ControllerNode else []
-                try:
-                    node = cls(context=self.context, cli_args=args + remap)
-                except BalancerError as error:
-                    raise NodeInputError(str(error)) from None
-                self.nodes.append(node)
-                self.executor.add_node(node)
-        elif self.linked:
-            self.children.start((*NODES, LINK), {CONTROLLER: LINK_REMAP})
-        else:
-            self.children.start(NODES)
+            self.check_domain()
+            self.create_nodes()
+            return
+        self.children.start((*NODES, LINK) if self.linked else NODES,
+                            {CONTROLLER: LINK_REMAP} if self.linked else None)
+        self.check_domain()
+        self.children.open_gate()
+
+    def create_nodes(self) -> None:
+        """The nodes as objects in this process's executor (``--single-process``)."""
+        from balancer_bringup_scripts.ros.reference_node import ReferenceNode  # noqa: PLC0415
+        from balancer_control.ros.controller_node import ControllerNode  # noqa: PLC0415
+        from balancer_control.ros.sensor_node import SensorNode  # noqa: PLC0415
+        from balancer_plant.ros.link_node import LinkNode  # noqa: PLC0415
+        from balancer_plant.ros.plant_node import PlantNode  # noqa: PLC0415
+        args = ['--ros-args', '--params-file', str(self.params_file)]
+        classes: list[Any] = [PlantNode, SensorNode, ControllerNode, ReferenceNode]
+        for cls in classes + ([LinkNode] if self.linked else []):
+            remap = LINK_REMAP if self.linked and cls is ControllerNode else []
+            try:
+                node = cls(context=self.context, cli_args=args + remap)
+            except BalancerError as error:
+                raise NodeInputError(str(error)) from None
+            self.nodes.append(node)
+            self.executor.add_node(node)
 
     def call(self, service: str, timeout: float, *, interruptible: bool = True) -> Any:
         """Call a service without request fields (``~/start``, a status) once it is available.
@@ -421,10 +427,21 @@ class Graph:
             self.wait_for(over, math.inf, 'the run to end')
         except KeyboardInterrupt:
             self.interrupted = False  # stopped by hand: drain and report what ran
+            self.halt_plant()
             return ''
         except GraphError as error:
             return str(error)
         return outcome[0] if outcome else ''
+
+    def halt_plant(self) -> None:
+        """Stop the plant alone (a run stopped by hand): it integrates no step after the drain
+        has counted the steps, while the other nodes stay up to deliver their answers to the
+        steps it did integrate (a plant stepping on until the end lost the last command)."""
+        if self.single_process:
+            self.executor.remove_node(next(node for node in self.nodes
+                                           if node.get_name() == PLANT))
+        else:
+            self.children.stop(names=(PLANT,))
 
     def drain(self) -> dict[str, int]:
         """Wait (bounded) until the recorder holds every step's message on every per-step topic;
@@ -436,14 +453,14 @@ class Graph:
         if self.recorder.writer is None:
             return {}
         counts = self.recorder.counts
-        rows = self.recorder.steps
         topics = STEP_TOPICS if self.params[PLANT]['mode'] == 'lockstep' else PLANT_TOPICS
 
-        def complete() -> bool:
-            return all(counts[topic] >= rows for topic in topics)
+        def complete() -> bool:  # the steps as the statuses still arriving count them
+            return all(counts[topic] >= self.recorder.steps for topic in topics)
         with contextlib.suppress(GraphError):
-            self.wait_for(complete, DRAIN_TIMEOUT, f'the recorder to receive all {rows} steps',
+            self.wait_for(complete, DRAIN_TIMEOUT, 'the recorder to receive every step',
                           check_children=False)
+        rows = self.recorder.steps
         return {topic: rows - counts[topic] for topic in topics if counts[topic] < rows}
 
     def safe_state(self) -> str:

@@ -20,7 +20,7 @@ from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from balancer_plant.errors import BalancerError
-from balancer_plant.lifetime import die_with_parent
+from balancer_plant.lifetime import die_with_parent, wait_at_start_gate
 from balancer_plant.parameters import Param
 from balancer_plant.ros.parameters import parameter_help
 
@@ -48,6 +48,8 @@ def run_node(factory: Callable[[argparse.Namespace], Node], description: str,
         print(f'error: bad --ros-args: {error}', file=sys.stderr)
         return 2
     options = parser.parse_args(ros_free[1:])
+    if not wait_at_start_gate():  # started by a bringup that stopped before letting it on
+        return 0
     # Ctrl-C and SIGTERM set a flag; the spin loop ends, then the executor, the node and rclpy
     # are shut down in that order. rclpy's own handler shut the context down under a running
     # callback, whose next publish then failed with a FATAL "publisher's context is invalid".
