@@ -147,6 +147,10 @@ def test_a_run_without_a_first_command_reports_the_watchdog_and_the_fall(
     assert 'hint: no link fault was asked for: the graph itself did not answer in time at ' \
         '1000 Hz' in err
     assert '--single-process' in err
+    assert 'SCHED_FIFO' not in err  # it was granted (or not asked for)
+    assert report(result, scenario, 'angular_momentum', fifo_refused=True) == 3
+    assert 'try allowing SCHED_FIFO (as root, or with a limits.conf rtprio entry for your user), ' \
+        '--single-process' in capsys.readouterr().err
 def test_real_time_in_separate_processes_starts_its_clock_on_step_0s_own_command(
         tmp_path: Path) -> None:
     """The loop is closed before the clock runs: step 0 is integrated with the controller's

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -189,6 +190,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         warnings = [raise_priority(args.nice)]
     for warning in filter(None, warnings):
         print(f'warning: {warning}', file=sys.stderr)
+    fifo_refused = realtime and args.fifo != 0 and os.sched_getscheduler(0) != os.SCHED_FIFO
     long_run = scenario.duration / scenario.control_period > 2000 and not args.quiet
     label = f'{scenario.name} [{params[CONTROLLER]["controller"]}, {params[PLANT]["mode"]}]'
     try:
@@ -201,7 +203,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         run_normally()  # the graph has stopped: the report must not run ahead of everything
     try:
         return report(result, scenario, str(params[CONTROLLER]['controller']),
-                      Path(args.json) if args.json else None)
+                      Path(args.json) if args.json else None, fifo_refused=fifo_refused)
     except NodeInputError as error:
         print(f'error: {error}', file=sys.stderr)
         return 2
@@ -214,21 +216,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 3
 
 
-def overload_hint(fault: str, scenario: Scenario) -> str:
+def overload_hint(fault: str, scenario: Scenario, fifo_refused: bool = False) -> str:
     """What to try when the command watchdog tripped on a link without faults: the graph did
-    not keep up with the wall clock ('' for any other fault, or a link that loses or delays)."""
+    not keep up with the wall clock ('' for any other fault, or a link that loses or delays);
+    first of all SCHED_FIFO, if it was asked for and refused."""
     link = scenario.imperfections.link
     if not fault.startswith(TRIPPED) or (link is not None and (link.delay or link.loss)):
         return ''
+    fifo = ('allowing SCHED_FIFO (as root, or with a limits.conf rtprio entry for your user), '
+            if fifo_refused else '')
     return (f'no link fault was asked for: the graph itself did not answer in time at '
-            f'{1.0 / scenario.control_period:g} Hz on this machine; try --single-process, a '
-            f'lower control rate, a longer --watchdog, or fewer other busy processes '
+            f'{1.0 / scenario.control_period:g} Hz on this machine; try {fifo}--single-process, '
+            f'a lower control rate, a longer --watchdog, or fewer other busy processes '
             f'(docs/performance.md, section 4b)')
 
 
 def report(result: RunResult, scenario: Scenario, controller: str,
-           json_path: Path | None = None) -> int:
-    """Metrics table, command counts and plot from the bag (and JSON); the exit code."""
+           json_path: Path | None = None, *, fifo_refused: bool = False) -> int:
+    """Metrics table, command counts and plot from the bag (and JSON); the exit code.
+    ``fifo_refused``: the graph ran in real time without the SCHED_FIFO it asked for."""
     trace = result.trace
     for rejection in ([] if result.bag is None else read_rejections(result.bag)):
         print(f'rejected: {rejection.line()}', file=sys.stderr)
@@ -269,7 +275,7 @@ def report(result: RunResult, scenario: Scenario, controller: str,
             print(f'metrics: {json_path}')
     if result.fault:
         print(f'error: {result.fault}', file=sys.stderr)
-        hint = overload_hint(result.fault, scenario)
+        hint = overload_hint(result.fault, scenario, fifo_refused)
         if hint:
             print(f'hint: {hint}', file=sys.stderr)
     if trace.fell:
