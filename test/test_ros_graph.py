@@ -417,6 +417,36 @@ def test_realtime_mode_runs_on_the_wall_clock_and_counts_late_commands(
     assert np.all(timing.latency > 0)
 
 
+BUSY_LOOP = 'while True: pass'
+"""A CPU-bound neighbour (the normal policy, nice 0)."""
+
+
+@pytest.mark.os_level
+@pytest.mark.skipif(os.geteuid() != 0, reason='SCHED_FIFO needs CAP_SYS_NICE')
+def test_real_time_in_separate_processes_balances_beside_a_cpu_bound_process(
+        tmp_path: Path, run_bringup: Callable[..., subprocess.CompletedProcess[str]]) -> None:
+    """The README's real-time example (separate processes, 1 kHz, recording) with a busy loop
+    on one of the 2 cores: under SCHED_FIFO the graph runs first, no watchdog trips, and the
+    robot straightens with the offline settling time (at nice -10 it fell in 5 of 5 runs)."""
+    neighbour = subprocess.Popen([sys.executable, '-c', BUSY_LOOP])
+    try:
+        result = run_bringup('straighten', '--mode', 'realtime', '--duration', '2', '--bag',
+                             str(tmp_path / 'bag'), cwd=tmp_path)
+    finally:
+        neighbour.kill()
+        neighbour.wait()
+    assert result.returncode == 0, result.stderr
+    assert 'warning' not in result.stderr
+    trace = read_trace_bag(tmp_path / 'bag')
+    assert not trace.fell
+    assert not np.any(trace.safe_state)
+    offline = compute_metrics(simulate(load_scenario('straighten').with_overrides(duration=2.0)))
+    settling = compute_metrics(trace).settling_time_s
+    assert settling is not None
+    assert offline.settling_time_s is not None
+    assert abs(settling - offline.settling_time_s) <= 0.05
+
+
 def test_no_bag_runs_the_graph_and_records_nothing(
         tmp_path: Path, run_bringup: Callable[..., subprocess.CompletedProcess[str]]) -> None:
     """--no-bag: every step runs, nothing is written; a fall still exits 1 with its time."""
