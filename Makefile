@@ -16,6 +16,10 @@ TEST_SELECT ?=
 endif
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# The installer: uv, pip's interface with parallel downloads (a fresh venv in about 1 min, against
+# 2.5 min with pip on the development machine); byte-compiled as pip does.
+UV_VERSION := 0.13.15
+UV_INSTALL := $(BIN)/uv pip install --quiet --no-cache --compile-bytecode --python $(BIN)/python
 OUT ?= out
 # Every rclpy process runs in a loopback-only network namespace (no DDS packet leaves the machine).
 LOOPBACK := tools/loopback-run
@@ -29,9 +33,10 @@ $(STAMP): requirements.txt $(foreach p,$(PY_PACKAGES),$(p)/setup.py) \
 		$(addprefix balancer_msgs/,CMakeLists.txt package.xml pyproject.toml) $(wildcard balancer_msgs/msg/*.msg balancer_msgs/srv/*.srv)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	tools/requirements $(PLATFORM) > $(VENV)/requirements.txt
-	$(BIN)/pip install --quiet --disable-pip-version-check -r $(VENV)/requirements.txt
-	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation ./balancer_msgs
-	$(BIN)/pip install --quiet --disable-pip-version-check --no-deps $(foreach p,$(PY_PACKAGES),-e ./$(p))
+	$(BIN)/pip install --quiet --disable-pip-version-check uv==$(UV_VERSION)
+	$(UV_INSTALL) -r $(VENV)/requirements.txt
+	$(UV_INSTALL) --no-deps --no-build-isolation ./balancer_msgs
+	$(UV_INSTALL) --no-deps $(foreach p,$(PY_PACKAGES),-e ./$(p))
 	touch $(STAMP)
 
 install: $(STAMP)
