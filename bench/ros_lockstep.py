@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 import time
@@ -21,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from balancer_bringup_scripts.graph_params import graph_params
+from balancer_bringup_scripts.priority import REALTIME_FIFO, realtime_priority, run_normally
 from balancer_bringup_scripts.ros.graph import run_graph
 from balancer_bringup_scripts.scenario import load_scenario
 
@@ -59,8 +61,13 @@ def run(duration: float, laps: int, realtime: float) -> dict[str, Any]:
             case['ring_over_graph'] = (out['ring'][label]['rtf_at_1khz'] / case['rtf']
                                        if case['rtf'] else None)
             out['graph'][f'{label}, {"recording" if record else "no bag"}'] = case
-    for label, single in LAYOUTS:
-        out['realtime_cases'][label] = rate_case(1000.0, realtime, single_process=single)
+    # Real time as balancer-bringup runs it: under SCHED_FIFO (the lockstep cases above are not).
+    out['realtime_warnings'] = realtime_priority(REALTIME_FIFO, os.getpriority(os.PRIO_PROCESS, 0))
+    try:
+        for label, single in LAYOUTS:
+            out['realtime_cases'][label] = rate_case(1000.0, realtime, single_process=single)
+    finally:
+        run_normally()
     out['realtime'] = out['realtime_cases']['single process']
     out['table'] = table(out)
     return out
@@ -81,8 +88,11 @@ def table(out: dict[str, Any]) -> list[str]:
                      f"{case['total_s'] - case['stepping_s']:10.2f} "
                      f"{'-' if ratio is None else f'{ratio:.2f}':>12s}"
                      + (f"  FAULT {case['fault']}" if case['fault'] else ''))
-    lines += ['', f"real-time mode at 1 kHz, {out['realtime_duration_s']:g} s, recording "
-              '(latency: state published -> its command received, at the plant)', '',
+    policy = ('the normal policy (SCHED_FIFO refused)' if out.get('realtime_warnings')
+              else 'SCHED_FIFO')
+    lines += ['', f"real-time mode at 1 kHz, {out['realtime_duration_s']:g} s, recording, "
+              f"under {policy} (latency: state published -> its command received, at the "
+              'plant)', '',
               f"{'case':38s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} {'late':>6s} "
               f"{'missing':>7s} {'share %':>8s}"]
     for label, case in out['realtime_cases'].items():
