@@ -5,6 +5,7 @@ lowered again without the capability that raised it."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 
@@ -57,11 +58,14 @@ print(*warnings, sep='\\n')
 """
 
 
-def fifo_child(who: str, fifo: int, nice: int) -> tuple[list[int], list[int], list[str]]:
+def fifo_child(who: str, fifo: int, nice: int, prefix: tuple[str, ...] = ()
+               ) -> tuple[list[int], list[int], list[str]]:
     """(policy, real-time priority, nice) after realtime_priority(fifo, nice) in a fresh
-    process, (policy, nice) after run_normally(), and the warnings."""
-    out = subprocess.run([sys.executable, '-P', '-c', FIFO_CHILD, who, str(fifo), str(nice)],
-                         check=True, capture_output=True, text=True).stdout.splitlines()
+    process (started by ``prefix``, e.g. chrt), (policy, nice) after run_normally(), and the
+    warnings."""
+    out = subprocess.run([*prefix, sys.executable, '-P', '-c', FIFO_CHILD, who, str(fifo),
+                          str(nice)], check=True, capture_output=True, text=True
+                         ).stdout.splitlines()
     return ([int(v) for v in out[0].split('|')], [int(v) for v in out[1].split('|')],
             [line for line in out[2:] if line])
 
@@ -83,6 +87,15 @@ def test_real_time_runs_under_sched_fifo_with_the_capability_and_at_nice_without
     _, _, both = fifo_child('nobody', 10, -10)  # neither granted: both said
     assert [w.split(' (')[0] for w in both] == ['cannot run the graph under SCHED_FIFO priority 10',
                                                 'cannot raise the priority to nice -10'], both
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or shutil.which('chrt') is None,
+                    reason='needs root and chrt to start a child under SCHED_RR')
+def test_a_refused_sched_fifo_leaves_the_policy_the_process_was_started_with() -> None:
+    present = os.getpriority(os.PRIO_PROCESS, 0)
+    during, _, warnings = fifo_child('nobody', 10, present, prefix=('chrt', '-r', '5'))
+    assert during == [os.SCHED_RR, 5, present]  # as chrt gave it, not the normal policy
+    assert warnings[0].startswith('cannot run the graph under SCHED_FIFO priority 10'), warnings
 
 
 def test_fifo_0_asks_for_the_nice_value_alone() -> None:

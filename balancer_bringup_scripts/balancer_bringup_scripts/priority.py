@@ -59,11 +59,12 @@ def raise_priority(nice: int) -> str:
 
 def run_first(priority: int) -> str:
     """Put this process's threads under SCHED_FIFO at ``priority``; '' when done, else a
-    warning saying why not (the threads keep their policy)."""
+    warning saying why not (the threads keep the policy they had, e.g. one given by ``chrt``)."""
+    before = os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
     try:
         set_policy(os.SCHED_FIFO, priority)
     except PermissionError:
-        set_policy(os.SCHED_OTHER, 0)  # those already switched go back (always allowed)
+        set_policy(*before)  # those already switched go back (going back is always allowed)
         return (f'cannot run the graph under SCHED_FIFO priority {priority} (needs CAP_SYS_NICE: '
                 f'root, or a limits.conf rtprio entry)')
     return ''
